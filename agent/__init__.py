@@ -1,0 +1,1 @@
+"""Flotilla boat agent (runs on each boat's Raspberry Pi)."""

@@ -1,0 +1,234 @@
+"""Shortest Dubins paths: all six words, exact lengths, sampling.
+
+A pose is ``(x, y, heading)`` in metres and radians, heading counter-clockwise from +x. The
+shortest path between two poses for a vehicle that never turns tighter than ``r`` and never
+reverses is one of six words (Dubins 1957): LSL, LSR, RSL, RSR, RLR, LRL.
+
+The formulas follow Shkel & Lumelsky (2001) in the normalised frame (unit radius, start at the
+origin, goal on +x), as in A. Walker's Dubins-Curves library. One compiled kernel (numba) serves
+the scalar API, the vectorised cost-matrix builder and the tour solver, so all three agree to the
+last bit.
+
+References
+----------
+.. [1] L. E. Dubins, "On curves of minimal length with a constraint on average curvature",
+       American Journal of Mathematics 79 (1957).
+.. [2] A. M. Shkel, V. Lumelsky, "Classification of the Dubins set", Robotics and Autonomous
+       Systems 34 (2001).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
+TWO_PI = 2.0 * math.pi
+_INF = math.inf
+
+
+@numba.njit(cache=True, inline="always")
+def _mod2pi(a: float) -> float:
+    return a - TWO_PI * math.floor(a / TWO_PI)
+
+
+@numba.njit(cache=True)
+def _word_params(w: int, alpha: float, beta: float, d: float) -> tuple[float, float, float]:
+    """Normalised segment lengths (t, p, q) of word ``w`` or (inf, inf, inf) when it does not exist."""
+    sa, sb = math.sin(alpha), math.sin(beta)
+    ca, cb = math.cos(alpha), math.cos(beta)
+    c_ab = math.cos(alpha - beta)
+    d2 = d * d
+    if w == 0:  # LSL
+        p2 = 2.0 + d2 - 2.0 * c_ab + 2.0 * d * (sa - sb)
+        if p2 < 0.0:
+            return _INF, _INF, _INF
+        tmp = math.atan2(cb - ca, d + sa - sb)
+        return _mod2pi(tmp - alpha), math.sqrt(p2), _mod2pi(beta - tmp)
+    if w == 1:  # LSR
+        p2 = -2.0 + d2 + 2.0 * c_ab + 2.0 * d * (sa + sb)
+        if p2 < 0.0:
+            return _INF, _INF, _INF
+        p = math.sqrt(p2)
+        tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
+        return _mod2pi(tmp - alpha), p, _mod2pi(tmp - beta)
+    if w == 2:  # RSL
+        p2 = -2.0 + d2 + 2.0 * c_ab - 2.0 * d * (sa + sb)
+        if p2 < 0.0:
+            return _INF, _INF, _INF
+        p = math.sqrt(p2)
+        tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
+        return _mod2pi(alpha - tmp), p, _mod2pi(beta - tmp)
+    if w == 3:  # RSR
+        p2 = 2.0 + d2 - 2.0 * c_ab + 2.0 * d * (sb - sa)
+        if p2 < 0.0:
+            return _INF, _INF, _INF
+        tmp = math.atan2(ca - cb, d - sa + sb)
+        return _mod2pi(alpha - tmp), math.sqrt(p2), _mod2pi(tmp - beta)
+    if w == 4:  # RLR
+        c = (6.0 - d2 + 2.0 * c_ab + 2.0 * d * (sa - sb)) / 8.0
+        if abs(c) > 1.0:
+            return _INF, _INF, _INF
+        phi = math.atan2(ca - cb, d - sa + sb)
+        p = _mod2pi(TWO_PI - math.acos(c))
+        t = _mod2pi(alpha - phi + _mod2pi(p / 2.0))
+        return t, p, _mod2pi(alpha - beta - t + p)
+    # LRL
+    c = (6.0 - d2 + 2.0 * c_ab + 2.0 * d * (sb - sa)) / 8.0
+    if abs(c) > 1.0:
+        return _INF, _INF, _INF
+    phi = math.atan2(ca - cb, d + sa - sb)
+    p = _mod2pi(TWO_PI - math.acos(c))
+    t = _mod2pi(-alpha - phi + p / 2.0)
+    return t, p, _mod2pi(beta - alpha - t + p)
+
+
+@numba.njit(cache=True, inline="always")
+def _normalise(
+    x0: float, y0: float, h0: float, x1: float, y1: float, h1: float, r: float
+) -> tuple[float, float, float]:
+    dx, dy = x1 - x0, y1 - y0
+    d = math.hypot(dx, dy) / r
+    theta = _mod2pi(math.atan2(dy, dx)) if d > 0.0 else 0.0
+    return _mod2pi(h0 - theta), _mod2pi(h1 - theta), d
+
+
+@numba.njit(cache=True)
+def solve(
+    x0: float, y0: float, h0: float, x1: float, y1: float, h1: float, r: float
+) -> tuple[int, float, float, float]:
+    """Best word index and its normalised (t, p, q); multiply their sum by r for the length."""
+    alpha, beta, d = _normalise(x0, y0, h0, x1, y1, h1, r)
+    best_w, best = -1, _INF
+    bt, bp, bq = _INF, _INF, _INF
+    for w in range(6):
+        t, p, q = _word_params(w, alpha, beta, d)
+        s = t + p + q
+        if s < best:
+            best, best_w, bt, bp, bq = s, w, t, p, q
+    return best_w, bt, bp, bq
+
+
+@numba.njit(cache=True)
+def length(x0: float, y0: float, h0: float, x1: float, y1: float, h1: float, r: float) -> float:
+    """Shortest Dubins path length in metres (compiled scalar; the tour solver calls it)."""
+    _, t, p, q = solve(x0, y0, h0, x1, y1, h1, r)
+    return (t + p + q) * r
+
+
+@numba.njit(cache=True)
+def _lengths_kernel(q0s: np.ndarray, q1s: np.ndarray, r: float, out: np.ndarray) -> None:
+    for i in range(out.shape[0]):
+        out[i] = length(q0s[i, 0], q0s[i, 1], q0s[i, 2], q1s[i, 0], q1s[i, 1], q1s[i, 2], r)
+
+
+def _check_radius(r: float) -> None:
+    if not (r > 0.0 and math.isfinite(r)):
+        raise ValueError(f"Expected turning radius r > 0 (metres), got {r!r}.")
+
+
+def path_length(q0: tuple[float, float, float], q1: tuple[float, float, float], r: float) -> float:
+    """Length in metres of the shortest Dubins path from pose ``q0`` to pose ``q1``.
+
+    Parameters
+    ----------
+    q0, q1
+        Poses ``(x, y, heading)``: metres, radians counter-clockwise from +x.
+    r
+        Minimum turning radius in metres, > 0.
+    """
+    _check_radius(r)
+    return float(length(float(q0[0]), float(q0[1]), float(q0[2]), float(q1[0]), float(q1[1]), float(q1[2]), r))
+
+
+def path_lengths(q0s: np.ndarray, q1s: np.ndarray, r: float) -> np.ndarray:
+    """Shortest Dubins lengths for many pose pairs at once (no Python loop per pair).
+
+    Parameters
+    ----------
+    q0s, q1s
+        Arrays of shape (n, 3); row i of each is one pair. A single pose (shape (3,) or (1, 3))
+        broadcasts against the other array.
+    r
+        Minimum turning radius in metres, > 0.
+
+    Returns
+    -------
+    np.ndarray
+        Shape (n,), metres.
+    """
+    _check_radius(r)
+    a = np.atleast_2d(np.asarray(q0s, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(q1s, dtype=np.float64))
+    if a.shape[-1] != 3 or b.shape[-1] != 3:
+        raise ValueError(f"Expected pose arrays of shape (n, 3), got {a.shape} and {b.shape}.")
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape[0], dtype=np.float64)
+    _lengths_kernel(np.ascontiguousarray(a), np.ascontiguousarray(b), float(r), out)
+    return out
+
+
+@dataclass(frozen=True)
+class DubinsPath:
+    """One Dubins path: start pose, word and its three segment lengths in metres."""
+
+    q0: tuple[float, float, float]
+    word: str
+    segments_m: tuple[float, float, float]
+    r: float
+
+    @property
+    def length(self) -> float:
+        return float(sum(self.segments_m))
+
+
+def shortest_path(q0: tuple[float, float, float], q1: tuple[float, float, float], r: float) -> DubinsPath:
+    """The shortest of the six words from ``q0`` to ``q1`` with turning radius ``r`` (metres)."""
+    _check_radius(r)
+    w, t, p, q = solve(float(q0[0]), float(q0[1]), float(q0[2]), float(q1[0]), float(q1[1]), float(q1[2]), r)
+    return DubinsPath((float(q0[0]), float(q0[1]), float(q0[2])), WORDS[w], (t * r, p * r, q * r), r)
+
+
+def word_lengths(q0: tuple[float, float, float], q1: tuple[float, float, float], r: float) -> dict[str, float]:
+    """Length in metres of every word (inf where a word has no solution): for checks and tests."""
+    _check_radius(r)
+    alpha, beta, d = _normalise(float(q0[0]), float(q0[1]), float(q0[2]), float(q1[0]), float(q1[1]), float(q1[2]), r)
+    out = {}
+    for w, name in enumerate(WORDS):
+        t, p, q = _word_params(w, alpha, beta, d)
+        out[name] = (t + p + q) * r
+    return out
+
+
+def sample(path: DubinsPath, step: float) -> np.ndarray:
+    """Poses along ``path`` at most ``step`` metres apart, both end poses included.
+
+    Returns
+    -------
+    np.ndarray
+        Shape (m, 3): x, y (metres), heading (radians). Straight segments are given by their two
+        end points only; arcs by points at most ``step`` apart.
+    """
+    if not step > 0.0:
+        raise ValueError(f"Expected sampling step > 0 (metres), got {step!r}.")
+    x, y, h = path.q0
+    r = path.r
+    out = [(x, y, h)]
+    for kind, seg in zip(path.word, path.segments_m):
+        if seg <= 0.0:
+            continue
+        n = 1 if kind == "S" else max(1, math.ceil(seg / step))
+        s = np.linspace(seg / n, seg, n)
+        if kind == "S":
+            xs, ys, hs = x + s * math.cos(h), y + s * math.sin(h), np.full(n, h)
+        else:
+            sign = 1.0 if kind == "L" else -1.0
+            hs = h + sign * s / r
+            xs = x + sign * r * (np.sin(hs) - math.sin(h))
+            ys = y - sign * r * (np.cos(hs) - math.cos(h))
+        out.extend(zip(xs.tolist(), ys.tolist(), hs.tolist()))
+        x, y, h = out[-1]
+    return np.asarray(out, dtype=np.float64)

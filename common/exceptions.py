@@ -1,0 +1,30 @@
+"""Errors of the planner and the code built on it.
+
+Exception tree (the shore CLI and the agent each catch ``FlotillaError`` once)::
+
+    FlotillaError
+    ├── InputError (ValueError)          bad user input: files, polygons, parameters
+    │   ├── GeometryError                unreadable, empty or self-intersecting area
+    │   └── StartPoseError               a start pose on land or unreachable by water
+    └── PlanningError (RuntimeError)     the planner could not produce a valid plan
+"""
+
+
+class FlotillaError(Exception):
+    """Base class of every error Flotilla raises on purpose."""
+
+
+class InputError(FlotillaError, ValueError):
+    """User input that cannot be used as given."""
+
+
+class GeometryError(InputError):
+    """A GeoJSON area that is unreadable, empty or invalid (e.g. self-intersecting)."""
+
+
+class StartPoseError(InputError):
+    """A start pose on land, outside the navigable water, or unreachable by water."""
+
+
+class PlanningError(FlotillaError, RuntimeError):
+    """The planner could not produce a plan that meets its contract."""

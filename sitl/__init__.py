@@ -1,0 +1,1 @@
+"""Simulated PixHawk boat and NMEA sonar, reachable only over MAVLink and serial."""
