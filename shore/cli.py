@@ -1,0 +1,323 @@
+"""The shore station's command line: ``shore plan`` and ``shore demo``.
+
+``main()`` parses arguments and calls library code. Bad input ends with one line on stderr,
+``shore: error: <ErrorType>: <message>`` (or argparse's one-line ``shore plan: error: ...``), and
+exit code 2; never a traceback. Headings are compass degrees (0 = north, clockwise).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from importlib.resources import files
+from pathlib import Path
+from typing import Any, NoReturn
+
+from common.exceptions import FlotillaError, InputError
+
+EXIT_BAD_INPUT = 2
+DEMO_LAKE = "estany_de_lilla.geojson"
+DEMO_FOOTPRINT_M = 10.0
+DEMO_RADIUS_M = 6.0
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: ``<prog>: error: <message> (see <prog> --help)``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def lonlat_heading(text: str) -> tuple[float, float, float]:
+    """argparse type: ``LON,LAT[,HEADING_DEG]`` in degrees; the heading is compass (default 0 = north)."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected LON,LAT or LON,LAT,HEADING_DEG, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers in LON,LAT[,HEADING_DEG], got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers in LON,LAT[,HEADING_DEG], got {text!r}")
+    lon, lat = values[0], values[1]
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        raise argparse.ArgumentTypeError(f"expected lon in [-180, 180] and lat in [-90, 90], got {text!r}")
+    return lon, lat, (values[2] if len(values) == 3 else 0.0) % 360.0
+
+
+def _join_negative_values(argv: Sequence[str], options: Sequence[str] = ("--start",)) -> list[str]:
+    """``--start -81.27,34.07`` → ``--start=-81.27,34.07``: argparse would take the value for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        value = argv[i + 1] if i + 1 < len(argv) else ""
+        if argv[i] in options and value[:1] == "-" and value[1:2] in tuple("0123456789."):
+            out.append(f"{argv[i]}={value}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="shore",
+        description="Flotilla shore station: Dubins coverage planning for survey boats.",
+        allow_abbrev=False,
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    plan = sub.add_parser(
+        "plan",
+        help="plan a complete-coverage route for one boat",
+        allow_abbrev=False,
+        description="Plan a coverage route; headings are compass degrees (0 = north, clockwise).",
+    )
+    plan.add_argument(
+        "area", metavar="AREA.geojson", help="area to cover: (Multi)Polygon in lon/lat, holes = islands"
+    )
+    plan.add_argument(
+        "--navigable",
+        metavar="NAV.geojson",
+        help="where the boat may sail (default: the area itself, 'shore mode')",
+    )
+    plan.add_argument(
+        "--footprint",
+        metavar="S",
+        type=positive_float,
+        required=True,
+        help="sonar footprint (swath width), metres",
+    )
+    plan.add_argument(
+        "--radius", metavar="R", type=positive_float, required=True, help="minimum turning radius, metres"
+    )
+    plan.add_argument(
+        "--start",
+        metavar="LON,LAT[,HEADING_DEG]",
+        type=lonlat_heading,
+        required=True,
+        help="start (and end) pose: degrees; heading compass, default 0 = north",
+    )
+    plan.add_argument("--seed", metavar="N", type=int, default=0, help="random seed (default 0)")
+    plan.add_argument(
+        "--time-limit",
+        metavar="SEC",
+        type=positive_float,
+        default=None,
+        help="cap on the tour search, seconds (default: the solver's iteration budget)",
+    )
+    plan.add_argument(
+        "--speed",
+        metavar="MPS",
+        type=positive_float,
+        default=2.0,
+        help="boat speed for the time estimate, m/s (default 2.0)",
+    )
+    plan.add_argument("--quiet", action="store_true", help="no progress display and no summary")
+    plan.add_argument("-o", "--output", metavar="PLAN.geojson", required=True, help="plan to write (GeoJSON)")
+    plan.add_argument("--png", metavar="PLAN.png", help="also draw the plan to this PNG")
+
+    demo = sub.add_parser(
+        "demo", help="plan the bundled lake (Estany de l'Illa) and draw it", allow_abbrev=False
+    )
+    demo.add_argument(
+        "-o",
+        "--output",
+        metavar="DIR",
+        default="demo-out",
+        help="folder for plan.geojson and plan.png (default demo-out)",
+    )
+    demo.add_argument("--quiet", action="store_true", help="no progress display and no summary")
+    return parser
+
+
+def _run_plan(
+    area: Any,
+    footprint: float,
+    radius: float,
+    speed: float,
+    start_lonlat: tuple[float, float, float],
+    seed: int,
+    time_limit: float | None,
+    out: Path,
+    png: Path | None,
+    quiet: bool,
+) -> None:
+    """Plan, write the GeoJSON (and PNG) and show progress and a summary unless ``quiet``."""
+    import numpy as np
+    from rich.console import Console
+
+    from common.plan import PlanParams, check_start, plan_coverage
+    from common.plan_geojson import coverage_estimate
+    from common.types import Boat, Pose, compass_to_heading
+
+    boat = Boat(footprint_m=footprint, turn_radius_m=radius, speed_mps=speed)
+    params = PlanParams(seed=seed, time_limit_s=time_limit)
+    lon, lat, heading_deg = start_lonlat
+    x, y = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
+    start = Pose(float(x[0]), float(y[0]), compass_to_heading(heading_deg))
+    check_start(area, start)  # fail fast, before any planning
+
+    err = Console(stderr=True)
+    show = not quiet and err.is_terminal
+    if show:
+        with err.status("planning: loading") as status:
+            plan = plan_coverage(area, boat, start, params, lambda stage: status.update(f"planning: {stage}"))
+            status.update("writing")
+            coverage = coverage_estimate(plan)
+            _write(plan, params, coverage, out, png)
+    else:
+        plan = plan_coverage(area, boat, start, params)
+        coverage = coverage_estimate(plan)
+        _write(plan, params, coverage, out, png)
+    if not quiet:
+        print_summary(plan, coverage, out, png)
+
+
+def print_summary(plan: Any, coverage: float, out: Path, png: Path | None) -> None:
+    """One screen of key figures on stdout (a rich Table)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    stats, boat = plan.stats, plan.boat
+    table = Table(title="Flotilla plan", show_header=False, title_justify="left")
+    table.add_column("figure", style="bold")
+    table.add_column("value", justify="right")
+    table.add_row(
+        "passes",
+        f"{stats.n_passes} ({stats.n_passes - stats.n_headland} sweep, "
+        f"{stats.n_headland} headland) in {stats.n_cells} cells",
+    )
+    for route in plan.routes:
+        hours = route.length_m / boat.speed_mps / 3600
+        table.add_row(
+            f"route {route.boat}",
+            f"{route.length_m / 1000:.2f} km, {int(hours)} h {round(hours % 1 * 60):02d} min "
+            f"at {boat.speed_mps:g} m/s",
+        )
+    table.add_row("coverage estimate", f"{100 * coverage:.2f} % of {stats.area_m2 / 1e4:.2f} ha")
+    table.add_row("unreached area", f"{stats.unreached_m2:.0f} m²")
+    table.add_row("solver", f"{stats.solver}, {stats.runtime_s:.2f} s")
+    table.add_row("written", str(out) + (f", {png}" if png is not None else ""))
+    Console().print(table)
+
+
+def _write(plan: Any, params: Any, coverage: float, out: Path, png: Path | None) -> None:
+    from common.plan_geojson import plan_to_geojson
+
+    doc = plan_to_geojson(plan, params=params, coverage=coverage)
+    out.write_text(json.dumps(doc, allow_nan=False), encoding="utf-8")
+    if png is not None:
+        from .plot import plot_plan
+
+        plot_plan(plan, png)
+
+
+def _check_output_folder(path: str | None) -> None:
+    if path is not None and not Path(path).resolve().parent.is_dir():
+        raise InputError(f"cannot write {path}: folder {Path(path).resolve().parent} does not exist.")
+
+
+def _cmd_plan(args: argparse.Namespace) -> None:
+    from common.area import load_area
+
+    _check_output_folder(args.output)
+    _check_output_folder(args.png)
+    area = load_area(args.area, args.navigable)
+    _run_plan(
+        area,
+        args.footprint,
+        args.radius,
+        args.speed,
+        args.start,
+        args.seed,
+        args.time_limit,
+        Path(args.output),
+        Path(args.png) if args.png else None,
+        args.quiet,
+    )
+
+
+def demo_start(area: Any, radius_m: float) -> tuple[float, float, float]:
+    """A start on the water near the lake's south end, well clear of the shore, heading north.
+
+    Deterministic: the point-on-surface of the southern quarter of the area shrunk by 3 r.
+    """
+    from shapely.geometry import box
+
+    inner = area.cover.buffer(-3 * radius_m)
+    if inner.is_empty:
+        inner = area.cover
+    minx, miny, maxx, maxy = inner.bounds
+    south = inner.intersection(box(minx, miny, maxx, miny + 0.25 * (maxy - miny)))
+    if south.is_empty:
+        south = inner
+    parts = list(getattr(south, "geoms", [south]))
+    point = max(parts, key=lambda g: g.area).point_on_surface()
+    lon, lat = area.frame.to_lonlat_xy([point.x], [point.y])
+    return float(lon[0]), float(lat[0]), 0.0
+
+
+def _cmd_demo(args: argparse.Namespace) -> None:
+    from common.area import make_area
+    from common.geo import polygon_from_geojson
+
+    lake = files("shore").joinpath("data", DEMO_LAKE)
+    area = make_area(polygon_from_geojson(json.loads(lake.read_text(encoding="utf-8")), DEMO_LAKE))
+    out_dir = Path(args.output)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    start = demo_start(area, DEMO_RADIUS_M)
+    if not args.quiet:
+        print(
+            f"Demo: Estany de l'Illa (Andorra), footprint {DEMO_FOOTPRINT_M:g} m, turn radius {DEMO_RADIUS_M:g} m, "
+            f"start {start[0]:.6f},{start[1]:.6f} heading {start[2]:g}° (compass)"
+        )
+    _run_plan(
+        area,
+        DEMO_FOOTPRINT_M,
+        DEMO_RADIUS_M,
+        2.0,
+        start,
+        0,
+        None,
+        out_dir / "plan.geojson",
+        out_dir / "plan.png",
+        args.quiet,
+    )
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or "(no message)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``shore`` command line; returns the exit code (0 ok, 2 bad input)."""
+    args = build_parser().parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        if args.command == "plan":
+            _cmd_plan(args)
+        else:
+            _cmd_demo(args)
+    except (FlotillaError, ValueError, OSError) as error:  # the package's errors and bad user paths
+        print(f"shore: error: {type(error).__name__}: {_one_line(error)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

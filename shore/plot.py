@@ -1,0 +1,126 @@
+"""A plan drawn as a PNG: water, islands, passes and each boat's route, in the local frame (metres).
+
+Lines go through ``LineCollection`` (one artist for all passes) so a plan with thousands of passes
+draws in well under two seconds. A bare ``Figure`` renders with Agg without touching pyplot's global
+state or needing a display.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon as PolygonPatch
+from shapely.geometry import MultiPolygon, Polygon
+
+from common.plan import Plan
+
+WATER = "#d6eaf8"
+LAND = "#c9b98f"
+SHORE = "#1f3a5f"
+PASS = "#17202a"
+ROUTE_COLOURS = ("#c0392b", "#2471a3", "#229954", "#8e44ad", "#d68910", "#17a589", "#2e4053", "#cb4335")
+
+
+def _parts(geom: Polygon | MultiPolygon) -> list[Polygon]:
+    return list(geom.geoms) if isinstance(geom, MultiPolygon) else [geom]
+
+
+def _draw_water(ax: Axes, geom: Polygon | MultiPolygon, edge: str, style: str, z: int) -> None:
+    """Fill the water, then the islands (holes) in the land colour on top."""
+    for poly in _parts(geom):
+        ax.add_patch(
+            PolygonPatch(
+                np.asarray(poly.exterior.coords), closed=True, fc=WATER, ec=edge, ls=style, lw=0.8, zorder=z
+            )
+        )
+        for hole in poly.interiors:
+            ax.add_patch(
+                PolygonPatch(np.asarray(hole.coords), closed=True, fc=LAND, ec=edge, lw=0.8, zorder=z + 1)
+            )
+
+
+def plot_plan(plan: Plan, path_png: str | Path, dpi: int = 150) -> None:
+    """Draw ``plan`` to a PNG file.
+
+    Parameters
+    ----------
+    plan
+        The plan; every route is drawn in its own colour with a start marker.
+    path_png
+        Where to write the image (parent folder must exist).
+    dpi
+        Resolution, dots per inch.
+    """
+    area, stats = plan.area, plan.stats
+    minx, miny, maxx, maxy = area.navigable.union(area.cover).bounds
+    pad = 0.03 * max(maxx - minx, maxy - miny)
+    aspect = (maxy - miny + 2 * pad) / max(maxx - minx + 2 * pad, 1e-9)
+    side = 9.0  # inches, the longer side of the map; the short side is at least 6.5 for the title
+    fig = Figure(figsize=(side, max(side * aspect, 6.5)) if aspect <= 1 else (max(side / aspect, 6.5), side))
+    ax = fig.add_subplot()
+    ax.set_facecolor(LAND)
+    if not area.shore_mode:  # a survey box inside larger water: draw the water, then the box's outline
+        _draw_water(ax, area.navigable, "none", "-", 1)
+        for poly in _parts(area.cover):
+            ax.plot(*np.asarray(poly.exterior.coords).T, color=SHORE, lw=1.0, ls="--", zorder=4, label="area")
+            for hole in poly.interiors:
+                ax.add_patch(
+                    PolygonPatch(np.asarray(hole.coords), closed=True, fc=LAND, ec=SHORE, lw=0.8, zorder=2)
+                )
+    else:
+        _draw_water(ax, area.cover, SHORE, "-", 1)
+    ax.add_collection(
+        LineCollection(
+            [p.points for p in plan.passes],
+            colors=PASS,
+            linewidths=0.5,
+            alpha=0.8,
+            zorder=7,  # over the routes, so the turns stand out in the route's colour
+            label=f"passes ({len(plan.passes)})",
+        )
+    )
+    total = 0.0
+    for i, route in enumerate(plan.routes):
+        colour = ROUTE_COLOURS[i % len(ROUTE_COLOURS)]
+        xy = route.polyline()
+        total += route.length_m
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            color=colour,
+            lw=0.9,
+            zorder=6,
+            label=f"{route.boat}: {route.length_m / 1000:.2f} km",
+        )
+        s = route.start
+        ax.plot(s.x, s.y, marker="o", ms=7, mfc=colour, mec="black", zorder=8, ls="none")
+        ax.annotate(
+            "",
+            xy=(
+                s.x + 3 * plan.boat.turn_radius_m * np.cos(s.heading),
+                s.y + 3 * plan.boat.turn_radius_m * np.sin(s.heading),
+            ),
+            xytext=(s.x, s.y),
+            arrowprops={"arrowstyle": "->", "color": "black", "lw": 1.2},
+            zorder=8,
+        )
+    ax.set_xlim(minx - pad, maxx + pad)
+    ax.set_ylim(miny - pad, maxy + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.set_title(
+        f"{stats.n_passes} passes ({stats.n_headland} headland) in {stats.n_cells} cells · "
+        f"route {total / 1000:.2f} km\n"
+        f"footprint {plan.boat.footprint_m:g} m · turn radius {plan.boat.turn_radius_m:g} m · "
+        f"unreached {stats.unreached_m2:.0f} m² · {stats.solver} {stats.runtime_s:.1f} s",
+        fontsize=10,
+    )
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))  # one "area" entry for a multi-part area
+    ax.legend(unique.values(), unique.keys(), loc="best", fontsize=8, framealpha=0.9)
+    fig.savefig(path_png, dpi=dpi, bbox_inches="tight")
