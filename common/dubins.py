@@ -32,7 +32,10 @@ _INF = math.inf
 
 @numba.njit(cache=True, inline="always")
 def _mod2pi(a: float) -> float:
-    return a - TWO_PI * math.floor(a / TWO_PI)
+    m = a - TWO_PI * math.floor(a / TWO_PI)
+    # a heading a hair below a full turn is no turn: without this, two poses that match to
+    # rounding error (a contour pass cut in two) would cost a full loop in one direction only
+    return 0.0 if m > TWO_PI - 1e-9 else m
 
 
 @numba.njit(cache=True)
@@ -232,3 +235,64 @@ def sample(path: DubinsPath, step: float) -> np.ndarray:
         out.extend(zip(xs.tolist(), ys.tolist(), hs.tolist()))
         x, y, h = out[-1]
     return np.asarray(out, dtype=np.float64)
+
+
+# Turn direction of each word's three segments: +1 left, -1 right, 0 straight (same order as WORDS).
+_WORD_TURNS = np.array([[1, 0, 1], [1, 0, -1], [-1, 0, 1], [-1, 0, -1], [-1, 1, -1], [1, -1, 1]], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _advance(x: float, y: float, h: float, turn: int, s: float, r: float) -> tuple[float, float, float]:
+    if turn == 0:
+        return x + s * math.cos(h), y + s * math.sin(h), h
+    h1 = h + turn * s / r
+    return x + turn * r * (math.sin(h1) - math.sin(h)), y - turn * r * (math.cos(h1) - math.cos(h)), h1
+
+
+@numba.njit(cache=True)
+def _sample_kernel(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float, turns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = q0s.shape[0]
+    words = np.empty(n, dtype=np.int64)
+    segs = np.empty((n, 3), dtype=np.float64)
+    counts = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        w, t, p, q = solve(q0s[i, 0], q0s[i, 1], q0s[i, 2], q1s[i, 0], q1s[i, 1], q1s[i, 2], r)
+        words[i] = w
+        segs[i, 0], segs[i, 1], segs[i, 2] = t * r, p * r, q * r
+        counts[i] = int(math.ceil((segs[i, 0] + segs[i, 1] + segs[i, 2]) / step)) + 1
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        offsets[i + 1] = offsets[i] + counts[i]
+    pts = np.empty((offsets[n], 2), dtype=np.float64)
+    for i in range(n):
+        total = segs[i, 0] + segs[i, 1] + segs[i, 2]
+        m = counts[i]
+        for k in range(m):
+            s = total * k / (m - 1) if m > 1 else 0.0
+            x, y, h = q0s[i, 0], q0s[i, 1], q0s[i, 2]
+            for j in range(3):
+                ds = min(s, segs[i, j])
+                x, y, h = _advance(x, y, h, turns[words[i], j], ds, r)
+                s -= ds
+                if s <= 0.0:
+                    break
+            pts[offsets[i] + k, 0] = x
+            pts[offsets[i] + k, 1] = y
+    return pts, offsets
+
+
+def sample_many(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points along many shortest Dubins paths at most ``step`` metres apart (end points included).
+
+    Returns
+    -------
+    points, offsets
+        ``points[offsets[i]:offsets[i + 1]]`` is path i as an (m_i, 2) array of x, y in metres.
+    """
+    _check_radius(r)
+    if not step > 0.0:
+        raise ValueError(f"Expected sampling step > 0 (metres), got {step!r}.")
+    a = np.atleast_2d(np.asarray(q0s, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(q1s, dtype=np.float64))
+    a, b = np.broadcast_arrays(a, b)
+    return _sample_kernel(np.ascontiguousarray(a), np.ascontiguousarray(b), float(r), float(step), _WORD_TURNS)

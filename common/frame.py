@@ -1,0 +1,54 @@
+"""Local metric frame: lon/lat (WGS84) to metres east/north of an origin and back.
+
+An azimuthal equidistant projection centred on the area keeps distances true to well under a
+centimetre per kilometre over a lake, so Dubins lengths in the frame are lengths on the water.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+import shapely
+from pyproj import Transformer
+from shapely.geometry.base import BaseGeometry
+
+G = TypeVar("G", bound=BaseGeometry)
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """Metres east (x) and north (y) of ``(lon0, lat0)``."""
+
+    lon0: float
+    lat0: float
+    _fwd: Transformer = field(init=False, repr=False, compare=False)
+    _inv: Transformer = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (-180.0 <= self.lon0 <= 180.0 and -90.0 <= self.lat0 <= 90.0):
+            raise ValueError(f"Expected origin lon in [-180, 180] and lat in [-90, 90], got {self.lon0}, {self.lat0}.")
+        crs = f"+proj=aeqd +lat_0={self.lat0} +lon_0={self.lon0} +datum=WGS84 +units=m +no_defs"
+        object.__setattr__(self, "_fwd", Transformer.from_crs("EPSG:4326", crs, always_xy=True))
+        object.__setattr__(self, "_inv", Transformer.from_crs(crs, "EPSG:4326", always_xy=True))
+
+    @classmethod
+    def around(cls, geom: BaseGeometry) -> "LocalFrame":
+        """A frame centred on a lon/lat geometry's centroid."""
+        c = geom.centroid
+        return cls(float(c.x), float(c.y))
+
+    def to_local_xy(self, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y = self._fwd.transform(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
+        return np.asarray(x), np.asarray(y)
+
+    def to_lonlat_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lon, lat = self._inv.transform(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        return np.asarray(lon), np.asarray(lat)
+
+    def to_local(self, geom: G) -> G:
+        return shapely.transform(geom, lambda xy: np.column_stack(self.to_local_xy(xy[:, 0], xy[:, 1])))
+
+    def to_lonlat(self, geom: G) -> G:
+        return shapely.transform(geom, lambda xy: np.column_stack(self.to_lonlat_xy(xy[:, 0], xy[:, 1])))

@@ -1,0 +1,134 @@
+"""The single-boat coverage planner (DCS): area → cells → passes → costs → tour → route.
+
+``plan_coverage`` wires the stages together; each stage is a function of its own module
+(``layout``, ``costs``, ``tour``, ``transit``, ``assemble``) with typed inputs and outputs.
+
+References
+----------
+.. [1] N. Karapetyan, J. Moulton, J. S. Lewis, A. Quattrini Li, J. M. O'Kane, I. Rekleitis,
+       "Multi-robot Dubins Coverage with Autonomous Surface Vehicles", ICRA 2018, Sections III-IV.
+.. [2] J. S. Lewis, W. Edwards, K. Benson, I. Rekleitis, J. M. O'Kane, "Semi-boustrophedon
+       coverage with a Dubins vehicle", IROS 2017 (the Dubins coverage solver, DCS).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from .exceptions import StartPoseError
+from .route import Route
+from .types import Area, Boat, Pass, Pose
+
+Progress = Callable[[str], None]  # called with the stage name as each stage starts
+
+
+@dataclass(frozen=True)
+class PlanParams:
+    """Knobs of the planner. Defaults suit a field survey."""
+
+    seed: int = 0
+    time_limit_s: float | None = None  # cap on the tour search; None = iteration budget only
+    headland_rings: int | None = None  # contour passes along shores (shore mode); None = as turns need
+    sweep_angle_deg: float | None = None  # pass direction, compass-free (deg from +x); None = fewest turns
+
+    def __post_init__(self) -> None:
+        if self.time_limit_s is not None and not (math.isfinite(self.time_limit_s) and self.time_limit_s > 0):
+            raise ValueError(f"Expected time_limit_s > 0 or None, got {self.time_limit_s!r}.")
+        if self.headland_rings is not None and self.headland_rings < 0:
+            raise ValueError(f"Expected headland_rings >= 0 or None, got {self.headland_rings!r}.")
+
+
+@dataclass(frozen=True)
+class PlanStats:
+    n_cells: int
+    n_passes: int
+    n_headland: int
+    sweep_angle_deg: float
+    area_m2: float
+    unreached_m2: float  # part of the area no pass can cover (inlets narrower than a turn, ...)
+    solver: str
+    runtime_s: float
+    stage_s: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A complete plan: the area, the boat(s), every pass and one route per boat."""
+
+    area: Area
+    boat: Boat
+    passes: tuple[Pass, ...]
+    routes: tuple[Route, ...]
+    stats: PlanStats
+
+
+def check_start(area: Area, start: Pose) -> None:
+    """A start pose must be on the navigable water."""
+    from shapely.geometry import Point
+
+    if not area.navigable.buffer(0.5).contains(Point(start.x, start.y)):
+        raise StartPoseError(
+            f"start pose ({start.x:.1f} m E, {start.y:.1f} m N of the area centre) is not on the navigable water."
+        )
+
+
+def plan_coverage(
+    area: Area, boat: Boat, start: Pose, params: PlanParams = PlanParams(), progress: Progress | None = None
+) -> Plan:
+    """Plan one boat's complete-coverage route that a Dubins boat can sail.
+
+    Parameters
+    ----------
+    area
+        What to cover and where the boat may sail, in the local frame.
+    boat
+        Footprint and minimum turning radius (metres).
+    start
+        The boat's start pose; the route ends there too, with the same heading.
+    params
+        Seed, time limit and layout options.
+    progress
+        Optional callback, called with each stage name ("decompose", "costs", "tour", "route").
+
+    Raises
+    ------
+    StartPoseError
+        The start pose is not on the navigable water.
+    InputError
+        The footprint is wider than the area, or nothing can be covered.
+    """
+    from . import assemble, layout, tour_water
+
+    t0 = time.perf_counter()
+    stage: dict[str, float] = {}
+    say = progress or (lambda _stage: None)
+    check_start(area, start)
+
+    say("decompose")
+    t = time.perf_counter()
+    lay = layout.lay_out(area, boat, params.headland_rings, params.sweep_angle_deg)
+    stage["decompose"] = time.perf_counter() - t
+
+    say("costs")
+    result = tour_water.solve_in_water(area, boat, lay.passes, start, params, say, stage)
+
+    say("route")
+    t = time.perf_counter()
+    route = assemble.build_route("boat1", start, lay.passes, result, boat.turn_radius_m)
+    stage["route"] = time.perf_counter() - t
+
+    stats = PlanStats(
+        n_cells=lay.n_cells,
+        n_passes=len(lay.passes),
+        n_headland=lay.n_headland,
+        sweep_angle_deg=lay.sweep_angle_deg,
+        area_m2=float(area.cover.area),
+        unreached_m2=lay.unreached_m2,
+        solver=result.solver,
+        runtime_s=time.perf_counter() - t0,
+        stage_s=stage,
+    )
+    return Plan(area, boat, tuple(lay.passes), (route,), stats)
