@@ -14,9 +14,13 @@ import sys
 from collections.abc import Sequence
 from importlib.resources import files
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from common.exceptions import FlotillaError, InputError
+
+if TYPE_CHECKING:  # typing only: keep `shore --help` from importing the planner
+    from common.plan import Plan, PlanParams
+    from common.types import Area
 
 EXIT_BAD_INPUT = 2
 DEMO_LAKE = "estany_de_lilla.geojson"
@@ -147,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run_plan(
-    area: Any,
+    area: Area,
     footprint: float,
     radius: float,
     speed: float,
@@ -189,7 +193,7 @@ def _run_plan(
         print_summary(plan, coverage, out, png)
 
 
-def print_summary(plan: Any, coverage: float, out: Path, png: Path | None) -> None:
+def print_summary(plan: Plan, coverage: float, out: Path, png: Path | None) -> None:
     """One screen of key figures on stdout (a rich Table)."""
     from rich.console import Console
     from rich.table import Table
@@ -217,7 +221,7 @@ def print_summary(plan: Any, coverage: float, out: Path, png: Path | None) -> No
     Console().print(table)
 
 
-def _write(plan: Any, params: Any, coverage: float, out: Path, png: Path | None) -> None:
+def _write(plan: Plan, params: PlanParams, coverage: float, out: Path, png: Path | None) -> None:
     from common.plan_geojson import plan_to_geojson
 
     doc = plan_to_geojson(plan, params=params, coverage=coverage)
@@ -253,7 +257,7 @@ def _cmd_plan(args: argparse.Namespace) -> None:
     )
 
 
-def demo_start(area: Any, radius_m: float) -> tuple[float, float, float]:
+def demo_start(area: Area, radius_m: float) -> tuple[float, float, float]:
     """A start on the water near the lake's south end, well clear of the shore, heading north.
 
     Deterministic: the point-on-surface of the southern quarter of the area shrunk by 3 r.
