@@ -65,7 +65,9 @@ def coverage_estimate(plan: Plan) -> float:
     return float(swath.intersection(plan.area.cover).area / plan.area.cover.area)
 
 
-def plan_properties(plan: Plan, params: PlanParams | None = None, coverage: float | None = None) -> dict[str, Any]:
+def plan_properties(
+    plan: Plan, params: PlanParams | None = None, coverage: float | None = None
+) -> dict[str, Any]:
     """The ``kind == "plan"`` Feature's properties: inputs, totals, solver and timings.
 
     Inputs: ``footprint_m``, ``turning_radius_m``, ``speed_mps``, ``start`` as ``{lon, lat,
@@ -116,7 +118,9 @@ def _route_length(route: Route) -> float:
     return _polyline_length(route.polyline())
 
 
-def _route_feature(route: Route, frame: LocalFrame, speed_mps: float, extra: dict[str, Any]) -> dict[str, Any]:
+def _route_feature(
+    route: Route, frame: LocalFrame, speed_mps: float, extra: dict[str, Any]
+) -> dict[str, Any]:
     xy = route.polyline()
     length = _route_length(route)
     props: dict[str, Any] = {
@@ -185,10 +189,14 @@ def plan_to_geojson(
             coverage = coverage_estimate(plan)
     route_feats, pass_feats = [], []
     for route in plan.routes:
-        route_feats.append(_route_feature(route, frame, plan.boat.speed_mps, (route_props or {}).get(route.boat, {})))
+        route_feats.append(
+            _route_feature(route, frame, plan.boat.speed_mps, (route_props or {}).get(route.boat, {}))
+        )
         for order, (pass_id, reversed_) in enumerate(route.visits):
             if pass_id not in by_id:
-                raise ValueError(f"route of boat {route.boat!r} visits pass {pass_id}, which the plan does not hold.")
+                raise ValueError(
+                    f"route of boat {route.boat!r} visits pass {pass_id}, which the plan does not hold."
+                )
             pass_feats.append(_pass_feature(by_id[pass_id], reversed_, order, route.boat, frame))
     props = plan_properties(plan, params, coverage)
     props.update(extra_plan_props or {})

@@ -51,8 +51,15 @@ def hand_plan() -> Plan:
     )
     route = Route("boat1", start, ((0, False), (1, True), (2, False)), segments)
     stats = PlanStats(
-        n_cells=1, n_passes=3, n_headland=1, sweep_angle_deg=0.0, area_m2=float(area.cover.area),
-        unreached_m2=12.5, solver="hand", runtime_s=0.25, stage_s={"decompose": 0.1, "tour": 0.15},
+        n_cells=1,
+        n_passes=3,
+        n_headland=1,
+        sweep_angle_deg=0.0,
+        area_m2=float(area.cover.area),
+        unreached_m2=12.5,
+        solver="hand",
+        runtime_s=0.25,
+        stage_s={"decompose": 0.1, "tour": 0.15},
     )
     return Plan(area, boat, (p0, p1, p2), (route,), stats)
 
@@ -117,7 +124,9 @@ def test_passes_in_sailed_direction(hand_plan: Plan) -> None:
 def test_start_in_lonlat_and_compass(hand_plan: Plan) -> None:
     """The plan's start is lon/lat with a compass heading (0 = north)."""
     props = plan_to_geojson(hand_plan)["features"][-1]["properties"]
-    x, y = hand_plan.area.frame.to_local_xy(np.array([props["start"]["lon"]]), np.array([props["start"]["lat"]]))
+    x, y = hand_plan.area.frame.to_local_xy(
+        np.array([props["start"]["lon"]]), np.array([props["start"]["lat"]])
+    )
     assert (float(x[0]), float(y[0])) == pytest.approx((-50.0, -40.0), abs=0.005)
     assert props["start"]["heading_deg"] == pytest.approx(0.0, abs=1e-6)
 
