@@ -1,0 +1,244 @@
+"""Rover modes and AUTO mission execution: turns the mode, the plan and the boat's estimated position
+into speed and turn-rate demands, and reports mission events.
+
+Mission semantics follow ArduPilot's ``AP_Mission``: seq 0 is HOME and execution starts at 1; the DO
+commands that follow a NAV command start when that NAV command starts; MISSION_ITEM_REACHED is sent
+when a NAV command completes; at the end the boat holds station in AUTO (boats loiter).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .guidance import ControlLimits, Point, carrot, distance, pursuit_turn_rate, reached, stopping_speed
+from .items import DO_CHANGE_SPEED, NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem
+
+MANUAL, HOLD, AUTO, RTL, GUIDED = 0, 4, 10, 11, 15
+MODE_NAMES = {MANUAL: "MANUAL", HOLD: "HOLD", AUTO: "AUTO", RTL: "RTL", GUIDED: "GUIDED"}
+NAV_COMMANDS = frozenset({NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH})
+
+
+@dataclass(frozen=True)
+class Demand:
+    """What the controller asks of the hull: speed through the water (m/s) and yaw rate (rad/s)."""
+
+    speed_mps: float
+    turn_rate_rad_s: float
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The parameter values navigation uses each step (see ``params.rover_param_specs``)."""
+
+    wp_radius_m: float
+    cruise_mps: float
+    accel_mps2: float
+    limits: ControlLimits
+
+
+class Navigator:
+    """Mode logic and mission sequencing for one vehicle.
+
+    Parameters
+    ----------
+    item
+        Returns the MISSION item at a seq, or None past the end.
+    count
+        Returns the number of MISSION items (including HOME).
+    to_local
+        Converts (lat_e7, lon_e7) to local (east, north) metres.
+    event
+        Receives ``("reached", seq)``, ``("current", seq)``, ``("complete", seq)`` and
+        ``("text", message)`` events.
+    """
+
+    def __init__(
+        self,
+        item: Callable[[int], MissionItem | None],
+        count: Callable[[], int],
+        to_local: Callable[[int, int], Point],
+        event: Callable[[str, object], None],
+    ) -> None:
+        self._item = item
+        self._count = count
+        self._to_local = to_local
+        self._event = event
+        self.home: Point = (0.0, 0.0)
+        self.reset()
+
+    def reset(self) -> None:
+        """Power-on state: MANUAL, disarmed, mission at seq 1 and not started."""
+        self.mode = MANUAL
+        self.armed = False
+        self.current_seq = 1
+        self.started = False
+        self.complete = False
+        self._target: Point | None = None
+        self._origin: Point = (0.0, 0.0)
+        self._hold_s = 0.0
+        self._holding_until: float | None = None
+        self._speed_override: float | None = None
+        self._final = False
+        self._guided_target: Point | None = None
+
+    # ----------------------------------------------------------------- mode changes
+    def has_mission(self) -> bool:
+        """Return True when the plan has at least one command besides HOME."""
+        return self._count() > 1
+
+    def set_mode(self, mode: int, position: Point, now_s: float) -> bool:
+        """Switch mode; returns False (mode unchanged) for an unknown mode or AUTO with no mission."""
+        if mode not in MODE_NAMES:
+            return False
+        if mode == AUTO and not self.has_mission():
+            self._event("text", "No Mission. Can't set AUTO.")
+            return False
+        self.mode = mode
+        self._speed_override = None
+        if mode == AUTO:
+            if self.complete or not self.started or self.current_seq >= self._count():
+                self.current_seq = 1 if self.complete or self.current_seq >= self._count() else self.current_seq
+            self.complete = False
+            self._start_from(self.current_seq, position, now_s)
+        elif mode == GUIDED:
+            self._guided_target = None
+        return True
+
+    def set_current(self, seq: int, position: Point, now_s: float) -> bool:
+        """Make ``seq`` the current mission item (restarting there if in AUTO); False if out of range."""
+        if not 1 <= seq < self._count():
+            return False
+        self.current_seq = seq
+        self.complete = False
+        if self.mode == AUTO:
+            self._start_from(seq, position, now_s)
+        else:
+            self._event("current", seq)
+        return True
+
+    def set_guided_target(self, target: Point, position: Point) -> None:
+        """Drive to ``target`` in GUIDED."""
+        self._guided_target = target
+        self._origin = position
+
+    def set_speed(self, speed_mps: float) -> None:
+        """Apply a DO_CHANGE_SPEED (kept until the mode changes)."""
+        if speed_mps > 0:
+            self._speed_override = speed_mps
+
+    def mission_changed(self, position: Point, now_s: float) -> None:
+        """A new plan was stored: in AUTO continue at the same index (as ArduPilot), else rewind to 1."""
+        if self.mode == AUTO and self.started and not self.complete:
+            self._start_from(min(self.current_seq, max(self._count() - 1, 1)), position, now_s)
+        elif self.mode != AUTO:
+            self.current_seq, self.started, self.complete = 1, False, False
+
+    # ----------------------------------------------------------------- mission sequencing
+    def _start_from(self, seq: int, position: Point, now_s: float) -> None:
+        """Run DO commands from ``seq`` up to the next NAV command and start that one."""
+        self.started = True
+        index = seq
+        while (item := self._item(index)) is not None and item.command not in NAV_COMMANDS:
+            self._run_do(item)
+            index += 1
+        if item is None:
+            self._finish(max(index - 1, 1))
+            return
+        self.current_seq = index
+        self._origin = position
+        self._target = self.home if item.command == NAV_RETURN_TO_LAUNCH else self._to_local(item.x, item.y)
+        self._hold_s = item.param1 if item.command == NAV_WAYPOINT else 0.0
+        self._holding_until = None
+        self._final = not any(
+            (nxt := self._item(i)) is not None and nxt.command in NAV_COMMANDS
+            for i in range(index + 1, self._count())
+        )
+        self._event("current", index)
+        following = index + 1
+        while (item := self._item(following)) is not None and item.command not in NAV_COMMANDS:
+            self._run_do(item)
+            following += 1
+
+    def _run_do(self, item: MissionItem) -> None:
+        if item.command == DO_CHANGE_SPEED:
+            self.set_speed(item.param2)
+
+    def _finish(self, last_seq: int) -> None:
+        self.complete = True
+        self._target = None
+        self._event("complete", last_seq)
+        self._event("text", "Mission Complete")
+
+    def _advance(self, position: Point, now_s: float) -> None:
+        nxt = self.current_seq + 1
+        while (item := self._item(nxt)) is not None and item.command not in NAV_COMMANDS:
+            nxt += 1  # DO commands here already ran when the previous NAV command started
+        if item is None:
+            self._finish(self.current_seq)
+        else:
+            self._start_from(nxt, position, now_s)
+
+    # ----------------------------------------------------------------- control
+    def _cruise(self, tuning: Tuning) -> float:
+        return self._speed_override if self._speed_override is not None else tuning.cruise_mps
+
+    def _drive_to(self, position: Point, heading: float, speed: float, target: Point, origin: Point,
+                  tuning: Tuning, stop_at_target: bool) -> Demand:
+        lookahead = max(tuning.wp_radius_m, 2.0 * tuning.limits.turn_radius_m, 1.0)
+        aim = carrot(position, origin, target, lookahead)
+        want = self._cruise(tuning)
+        if stop_at_target:
+            want = min(want, stopping_speed(distance(position, target) - 0.5 * tuning.wp_radius_m,
+                                            tuning.accel_mps2))
+        return Demand(want, pursuit_turn_rate(position, heading, aim, max(speed, 0.1), tuning.limits))
+
+    def _station_keep(self, position: Point, heading: float, speed: float, point: Point,
+                      tuning: Tuning) -> Demand:
+        if distance(position, point) <= max(2.0, tuning.limits.turn_radius_m):
+            return Demand(0.0, 0.0)
+        return self._drive_to(position, heading, speed, point, position, tuning, stop_at_target=True)
+
+    def step(self, position: Point, heading: float, speed: float, now_s: float, tuning: Tuning) -> Demand:
+        """Return the demand for this step and emit any mission events."""
+        if not self.armed or self.mode in (MANUAL, HOLD):
+            return Demand(0.0, 0.0)
+        if self.mode == RTL:
+            return self._station_keep(position, heading, speed, self.home, tuning)
+        if self.mode == GUIDED:
+            if self._guided_target is None:
+                return Demand(0.0, 0.0)
+            if reached(position, self._origin, self._guided_target, tuning.wp_radius_m):
+                self._origin = self._guided_target
+                return self._station_keep(position, heading, speed, self._guided_target, tuning)
+            return self._drive_to(position, heading, speed, self._guided_target, self._origin, tuning, True)
+        # AUTO
+        if self.complete or self._target is None:
+            end = self._target_or_last()
+            return Demand(0.0, 0.0) if end is None else self._station_keep(position, heading, speed, end, tuning)
+        if self._holding_until is not None:
+            if now_s >= self._holding_until:
+                self._advance(position, now_s)
+            return Demand(0.0, 0.0)
+        if reached(position, self._origin, self._target, tuning.wp_radius_m):
+            self._event("reached", self.current_seq)
+            if self._hold_s > 0:
+                self._holding_until = now_s + self._hold_s
+                return Demand(0.0, 0.0)
+            self._advance(position, now_s)
+            if self.complete or self._target is None:
+                return Demand(0.0, 0.0)
+        stop = self._final or self._hold_s > 0
+        return self._drive_to(position, heading, speed, self._target, self._origin, tuning, stop)
+
+    def _target_or_last(self) -> Point | None:
+        item = self._item(self.current_seq)
+        if item is None:
+            return None
+        return self.home if item.command == NAV_RETURN_TO_LAUNCH else self._to_local(item.x, item.y)
+
+
+def degrees_per_second(rate_deg_s: float) -> float:
+    """Return ATC_STR_RAT_MAX in rad/s, where 0 means unlimited."""
+    return math.radians(rate_deg_s) if rate_deg_s > 0 else math.inf
