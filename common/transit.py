@@ -9,15 +9,17 @@ is that chain's true length.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from scipy import sparse
-from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 from shapely.geometry import MultiPolygon, Polygon
+
+import numba
 
 from . import dubins
 
@@ -69,6 +71,50 @@ def _contour_poses(water: Water, offset: float, spacing: float) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
+@numba.njit(cache=True)
+def _dijkstra(
+    indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, src: np.ndarray, src_cost: np.ndarray,
+    dst: np.ndarray, dst_cost: np.ndarray, limit: float,
+) -> tuple[float, int, np.ndarray]:
+    """Multi-source Dijkstra with start offsets, stopped once no target can still improve.
+
+    Returns the best total (offset + path + target cost), the target reached and predecessors
+    (-1 at a source).
+    """
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -2, dtype=np.int64)
+    tail = np.full(n, np.inf)
+    for k in range(dst.shape[0]):
+        tail[dst[k]] = min(tail[dst[k]], dst_cost[k])
+    heap = [(0.0, np.int64(0))]
+    heap.pop()
+    for k in range(src.shape[0]):
+        if src_cost[k] < dist[src[k]]:
+            dist[src[k]] = src_cost[k]
+            pred[src[k]] = -1
+            heapq.heappush(heap, (src_cost[k], np.int64(src[k])))
+    best, best_node = np.inf, -1
+    done = np.zeros(n, dtype=np.bool_)
+    while heap:
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        if d >= best or d > limit:
+            break
+        if d + tail[u] < best:
+            best, best_node = d + tail[u], u
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            nd = d + weights[e]
+            if nd < dist[v]:
+                dist[v] = nd
+                pred[v] = u
+                heapq.heappush(heap, (nd, np.int64(v)))
+    return best, best_node, pred
+
+
 @dataclass
 class Roadmap:
     """Poses in the water and the collision-free Dubins paths between nearby ones."""
@@ -102,15 +148,26 @@ class Roadmap:
         graph = sparse.csr_matrix((cost[ok], (i[ok], j[ok])), shape=(len(poses), len(poses)))
         return cls(water, poses, graph, 1.5 * reach)
 
+    def __post_init__(self) -> None:
+        self._tree = cKDTree(self.poses[:, :2])
+        self._link_cache: dict[tuple[bytes, bool], tuple[np.ndarray, np.ndarray]] = {}
+        self.graph.sort_indices()
+
     def _links(self, pose: np.ndarray, outgoing: bool) -> tuple[np.ndarray, np.ndarray]:
-        tree_idx = np.flatnonzero(np.hypot(*(self.poses[:, :2] - pose[:2]).T) <= self.reach_m)
-        if len(tree_idx) == 0:
-            return tree_idx, np.zeros(0)
-        near = self.poses[tree_idx]
+        key = (pose.tobytes(), outgoing)
+        if key not in self._link_cache:  # a pass end is a source or target of many routes
+            self._link_cache[key] = self._find_links(pose, outgoing)
+        return self._link_cache[key]
+
+    def _find_links(self, pose: np.ndarray, outgoing: bool) -> tuple[np.ndarray, np.ndarray]:
+        idx = np.asarray(self._tree.query_ball_point(pose[:2], self.reach_m), dtype=np.int64)
+        if len(idx) == 0:
+            return idx, np.zeros(0)
+        near = self.poses[idx]
         a, b = (np.broadcast_to(pose, near.shape), near) if outgoing else (near, np.broadcast_to(pose, near.shape))
         cost = dubins.path_lengths(a, b, self.water.radius)
         ok = self.water.paths_inside(a, b)
-        return tree_idx[ok], cost[ok]
+        return idx[ok], cost[ok]
 
     def route(self, q0: np.ndarray, q1: np.ndarray) -> tuple[float, np.ndarray | None]:
         """Shortest water path from pose q0 to pose q1: (length in metres, poses incl. both ends).
@@ -122,17 +179,14 @@ class Roadmap:
         dst, c_dst = self._links(q1, outgoing=False)
         if len(src) == 0 or len(dst) == 0:
             return math.inf, None
-        n = len(self.poses)
-        # one extra node, the source, joined to its reachable roadmap poses
-        extra = sparse.csr_matrix((c_src, (np.zeros(len(src), dtype=int), src)), shape=(1, n + 1))
-        g = sparse.vstack([sparse.hstack([self.graph, sparse.csr_matrix((n, 1))]), extra]).tocsr()
-        dist, pred = dijkstra(g, indices=n, return_predecessors=True)
-        total = dist[dst] + c_dst
-        k = int(np.argmin(total))
-        if not math.isfinite(total[k]):
+        # a detour round an island is rarely more than a few times the straight distance
+        limit = 6.0 * math.hypot(*(q1[:2] - q0[:2])) + 8.0 * math.pi * self.water.radius
+        g = self.graph
+        best, node, pred = _dijkstra(g.indptr.astype(np.int64), g.indices.astype(np.int64), g.data, src, c_src, dst, c_dst, limit)
+        if not math.isfinite(best):
             return math.inf, None
-        chain = [int(dst[k])]
-        while pred[chain[-1]] != n and pred[chain[-1]] >= 0:
+        chain = [int(node)]
+        while pred[chain[-1]] >= 0:
             chain.append(int(pred[chain[-1]]))
         poses = np.vstack([q0, self.poses[chain[::-1]], q1])
-        return float(total[k]), poses
+        return float(best), poses
