@@ -31,6 +31,7 @@ from common import tour_moves
 from common.costs import Overrides, PassEnds, neighbour_candidates, transition_costs
 from common.tour_start import greedy_tour
 
+_ACCEPT_M = 1e-7  # keep kicks to tours of equal cost (plateau moves): measured better
 _CHUNK = 256  # kicks per compiled call between two time-limit checks
 _MAX_RUN = 30  # longest run of passes a kick moves
 
@@ -48,7 +49,7 @@ class TourParams:
         Safety cap on the run time in seconds, > 0; ``None`` = no cap.
     max_iterations
         Number of kicks of the iterated local search, >= 0; ``None`` = scaled to the instance
-        (``max(2000, 20 n)``).
+        (``max(5000, 50 n)``).
     neighbours
         Candidate partners per node in the neighbour lists, >= 1.
     """
@@ -72,7 +73,7 @@ class TourParams:
 
     def iterations_for(self, n_passes: int) -> int:
         """The kick budget for ``n_passes`` passes."""
-        return self.max_iterations if self.max_iterations is not None else max(2000, 20 * n_passes)
+        return self.max_iterations if self.max_iterations is not None else max(5000, 50 * n_passes)
 
 
 @dataclass(frozen=True)
@@ -192,7 +193,7 @@ def solve_tour(
     deadline = None if params.time_limit_s is None else t0 + params.time_limit_s
     while done < budget and (deadline is None or time.perf_counter() < deadline):
         step = min(_CHUNK, budget - done)
-        current, _ = tour_moves.ils(t, pos, *args, step, _MAX_RUN, current, best_t)
+        current, _ = tour_moves.ils(t, pos, *args, step, _MAX_RUN, _ACCEPT_M, current, best_t)
         done += step
     order, rev = _from_cycle(t, n)
     return Tour(order, rev, tour_cost(ends, order, rev, o), done, time.perf_counter() - t0)

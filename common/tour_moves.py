@@ -200,8 +200,61 @@ def _try_oropt(a, t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq,
 
 
 @numba.njit(cache=True)
+def _try_or3(a, t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs):  # type: ignore[no-untyped-def]
+    """Best segment insertion (sequential 3-opt "or3") at ``a``; returns the gain (0 = none).
+
+    For a candidate ``b`` whose transition points the other way round the cycle (no valid 2-opt),
+    join ``a-b``; the detached run ``a' .. b'`` is then inserted, either way round, between the
+    ends of a transition ``c-d`` with ``c`` a candidate of ``a'``: new edges ``a'-c`` and ``b'-d``.
+    """
+    m = t.shape[0]
+    a2 = _tn(t, pos, a)
+    fwd = _succ(t, pos, a) == a2
+    d_a = cost(a, a2, entry, r, keys, vals)
+    best, bb, bc = _EPS, -1, -1
+    for k in range(nb.shape[1]):
+        b, g1 = nb[a, k], d_a - nc[a, k]
+        if g1 <= _EPS:
+            break
+        b2 = _tn(t, pos, b)
+        if b == a2 or b2 == a or (_succ(t, pos, b) == b2) == fwd:
+            continue
+        s0 = a2 if fwd else b2
+        span = (pos[b2 if fwd else a2] - pos[s0]) % m
+        if span > max_or3_span(m):
+            continue
+        g2 = g1 + cost(b, b2, entry, r, keys, vals)
+        for kk in range(nb.shape[1]):
+            c = nb[a2, kk]
+            g3 = g2 - nc[a2, kk]
+            if g3 <= _EPS:
+                break
+            if (pos[c] - pos[s0]) % m <= span:
+                continue
+            d = _tn(t, pos, c)
+            if (pos[d] - pos[s0]) % m <= span:
+                continue
+            g = g3 + cost(c, d, entry, r, keys, vals) - cost(b2, d, entry, r, keys, vals)
+            if g > best:
+                best, bb, bc = g, b, c
+    if bb < 0:
+        return 0.0
+    b2, d = _tn(t, pos, bb), _tn(t, pos, bc)
+    _move_run(t, pos, a2, b2, bc, d, journal, jn)
+    for u in (a, a2, bb, b2, bc, d):
+        _push(queue, inq, qs, u)
+    return best
+
+
+@numba.njit(cache=True, inline="always")
+def max_or3_span(m: int) -> int:
+    """Longest run (in nodes, minus one) that an or3 move carries: bounds its cost."""
+    return min(m, 600)
+
+
+@numba.njit(cache=True)
 def local_search(t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs):  # type: ignore[no-untyped-def]
-    """Run 2-opt and Or-opt from the queued nodes until none improves; returns the total gain."""
+    """Run 2-opt, Or-opt and or3 from the queued nodes until none improves; returns the total gain."""
     total = 0.0
     m = queue.shape[0]
     while qs[1] > 0:
@@ -212,6 +265,8 @@ def local_search(t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, 
         g = _try_2opt(a, t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs)
         if g <= 0.0:
             g = _try_oropt(a, t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs)
+        if g <= 0.0:
+            g = _try_or3(a, t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs)
         if g > 0.0:
             total += g
             _push(queue, inq, qs, a)
@@ -266,8 +321,10 @@ def seed_rng(seed: int) -> None:
 
 
 @numba.njit(cache=True)
-def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, current, best_t):  # type: ignore[no-untyped-def]
-    """Iterated local search: ``n_kicks`` kicks, each kept only if the tour gets shorter.
+def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, accept_m, current, best_t):  # type: ignore[no-untyped-def]
+    """Iterated local search: ``n_kicks`` kicks, each kept if it changes the cost by < ``accept_m``.
+
+    With ``accept_m`` a hair above zero, kicks to tours of equal cost are kept too (plateau moves).
 
     ``best_t`` holds a copy of the current tour, used when a kick's journal overflows. Returns the
     new current cost (transitions only, metres) and the number of accepted kicks.
@@ -283,7 +340,7 @@ def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, current, best_t)
         jn[0] = 0
         delta = _kick(t, pos, entry, r, keys, vals, max_run, journal, jn, queue, inq, qs)
         delta -= local_search(t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs)
-        if delta < -_EPS:
+        if delta < accept_m:
             current += delta
             accepted += 1
             if jn[0] > journal.shape[0]:
