@@ -1,0 +1,297 @@
+"""The fleet planner: ``k`` Dubins boats cover one area, minimising the longest route (MinMax).
+
+``plan_fleet`` lays out the passes once, solves the single-boat tour (DCS) from the first boat's
+start, then runs one algorithm of the registry :data:`ALGORITHMS`:
+
+- ``"dcrc"`` (default): the DCS tour, its best contiguous split (:func:`common.split.optimal_split`),
+  then MinMax local search between routes (:func:`common.minmax.minmax_search`);
+- ``"dcrc-fhk"``: the paper's Algorithm 1 as written (:func:`common.split.fhk_split`);
+- ``"dcac"``: the paper's Algorithm 2 (:func:`common.cluster.dcac`).
+
+References
+----------
+.. [1] N. Karapetyan, J. Moulton, J. S. Lewis, A. Quattrini Li, J. M. O'Kane, I. Rekleitis,
+       "Multi-robot Dubins Coverage with Autonomous Surface Vehicles", ICRA 2018, Sections III-IV.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .costs import transition_costs
+from .exceptions import InputError
+from .fleet_costs import FleetCosts, Visit
+from .minmax import MinMaxParams, minmax_search
+from .plan import Plan, PlanParams, PlanStats, Progress, check_start
+from .types import Area, Boat, Pose
+
+_LB_NEIGHBOURS = 16
+
+
+@dataclass(frozen=True)
+class FleetParams:
+    """Knobs of the fleet planner beyond :class:`~common.plan.PlanParams`.
+
+    Parameters
+    ----------
+    search_time_s
+        Time limit of the MinMax local search in seconds, > 0.
+    """
+
+    search_time_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.search_time_s) and self.search_time_s > 0):
+            raise ValueError(f"Expected search_time_s > 0, got {self.search_time_s!r}.")
+
+
+@dataclass(frozen=True)
+class FleetStats(PlanStats):
+    """:class:`PlanStats` plus the MinMax figures of a fleet plan (metres unless named)."""
+
+    algorithm: str = ""
+    n_boats: int = 1  # boats asked for
+    n_used: int = 1  # boats with at least one pass
+    route_m: tuple[float, ...] = ()  # cost-model length of every route, boat order
+    route_passes: tuple[int, ...] = ()
+    max_m: float = 0.0
+    ideal_m: float = 0.0  # the paper's ideal: single-boat DCS tour length / k
+    lower_bound_m: float = 0.0  # see fleet_lower_bound
+    single_tour_m: float = 0.0
+
+    @property
+    def utilisation(self) -> float:
+        return self.n_used / self.n_boats if self.n_boats else 0.0
+
+    @property
+    def ratio_to_ideal(self) -> float:
+        return self.max_m / self.ideal_m if self.ideal_m > 0 else math.nan
+
+    def properties(self, speed_mps: float) -> dict[str, Any]:
+        """Extra properties of the ``kind == "plan"`` Feature."""
+        return {
+            "algorithm": self.algorithm,
+            "n_boats_requested": self.n_boats,
+            "n_boats_used": self.n_used,
+            "utilisation": round(self.utilisation, 4),
+            "max_route_m": round(self.max_m, 2),
+            "max_route_s": round(self.max_m / speed_mps, 1),
+            "ideal_m": round(self.ideal_m, 2),
+            "ratio_max_to_ideal": round(self.ratio_to_ideal, 5),
+            "lower_bound_m": round(self.lower_bound_m, 2),
+            "ratio_max_to_lower_bound": round(self.max_m / self.lower_bound_m, 5) if self.lower_bound_m else None,
+            "single_tour_m": round(self.single_tour_m, 2),
+            "boats": [
+                {"boat": f"boat{b + 1}", "length_m": round(c, 2), "passes": n, "duration_s": round(c / speed_mps, 1)}
+                for b, (c, n) in enumerate(zip(self.route_m, self.route_passes))
+            ],
+        }
+
+
+class FleetAlgorithm(Protocol):
+    """Assign every pass to one of the ``fc.k`` boats and order each boat's passes."""
+
+    def __call__(
+        self, fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress
+    ) -> list[list[Visit]]: ...
+
+
+def _dcrc(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+    from .split import optimal_split
+
+    routes = optimal_split(fc, tour)
+    say("search")
+    return minmax_search(fc, routes, MinMaxParams(time_limit_s=fleet.search_time_s, seed=params.seed))
+
+
+def _dcrc_fhk(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+    from .split import fhk_split
+
+    return fhk_split(fc, tour)
+
+
+def _dcac(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+    from .cluster import dcac
+
+    return dcac(fc, params, say)
+
+
+ALGORITHMS: dict[str, FleetAlgorithm] = {"dcrc": _dcrc, "dcrc-fhk": _dcrc_fhk, "dcac": _dcac}
+
+
+def fleet_lower_bound(fc: FleetCosts, k: int) -> float:
+    """A lower bound in metres on the longest route of any plan with at most ``k`` routes.
+
+    ``max(LB1, LB2)`` with
+
+    - LB1 = max over passes ``p`` of min over boats ``b`` and both directions of the round trip
+      ``d_b(S_b, entry p) + len(p) + d_b(exit p, S_b)``: some boat sails ``p``, and Dubins lengths
+      obey the triangle inequality, so that boat's route is at least this long (water routes are
+      never shorter than the Dubins length);
+    - LB2 = (Σ len(p) + ½ Σ_u m(u)) / min(k, n): every pass end ``u`` is joined by exactly one
+      transition to another pass end or a start pose, and a transition joins at most two pass ends,
+      so all transitions together cost at least ½ Σ_u m(u), where ``m(u)`` is a lower bound on the
+      cheapest transition at ``u``: the smallest Dubins cost to the ``16`` Euclidean-nearest other
+      pass ends and to every start pose, capped by the Euclidean distance to the 17th nearest (a
+      Dubins path is never shorter than the straight line). Total length / boats bounds the max.
+    """
+    n = fc.n
+    ends0 = fc.ends[0]
+    ent = np.arange(2 * n, dtype=np.int64)
+    rt = np.full(n, np.inf)
+    for b in range(fc.k):
+        e = fc.ends[b]
+        go = transition_costs(e, np.full(2 * n, 2 * n + 1), ent)  # home → entry u
+        home = transition_costs(e, ent ^ 1, np.full(2 * n, 2 * n))  # exit of the other end → home
+        trip = (go + home).reshape(n, 2).min(axis=1) + e.pass_length_m
+        rt = np.minimum(rt, trip)
+    lb1 = float(rt.max())
+    xy = ends0.entry[: 2 * n, :2]
+    kk = min(_LB_NEIGHBOURS + 2, 2 * n)
+    dist, idx = cKDTree(xy).query(xy, k=kk)
+    dist, idx = np.asarray(dist).reshape(2 * n, kk), np.asarray(idx).reshape(2 * n, kk)
+    own = ent[:, None]
+    c = transition_costs(ends0, np.broadcast_to(own, idx.shape), idx)
+    c[(idx == own) | (idx == (own ^ 1))] = np.inf
+    m = c[:, :-1].min(axis=1) if kk > 1 else np.full(2 * n, np.inf)
+    m = np.minimum(m, dist[:, -1]) if kk == _LB_NEIGHBOURS + 2 else m  # beyond the nearest: >= distance
+    for b in range(fc.k):
+        e = fc.ends[b]
+        m = np.minimum(m, transition_costs(e, ent, np.full(2 * n, 2 * n)))
+        m = np.minimum(m, transition_costs(e, np.full(2 * n, 2 * n + 1), ent))
+    lb2 = (float(ends0.pass_length_m.sum()) + 0.5 * float(m.sum())) / min(k, n)
+    return max(lb1, lb2)
+
+
+def _starts_for(starts: Sequence[Pose], k: int) -> list[Pose]:
+    if len(starts) == 1:
+        return [starts[0]] * k
+    if len(starts) != k:
+        raise InputError(f"expected one start pose for all boats or one per boat ({k}), got {len(starts)}.")
+    return list(starts)
+
+
+def plan_fleet(
+    area: Area,
+    boat: Boat,
+    starts: Sequence[Pose],
+    k: int,
+    algorithm: str = "dcrc",
+    params: PlanParams = PlanParams(),
+    progress: Progress | None = None,
+    fleet: FleetParams = FleetParams(),
+) -> Plan:
+    """Plan ``k`` boats' routes that together cover the area, minimising the longest.
+
+    Parameters
+    ----------
+    area, boat
+        The survey and the boat type (all boats alike).
+    starts
+        One start pose for all boats, or one per boat; each boat's route ends at its start.
+    k
+        Number of boats, >= 1. With more boats than passes, a warning and one boat per pass.
+    algorithm
+        A key of :data:`ALGORITHMS`: ``"dcrc"`` (default), ``"dcrc-fhk"`` or ``"dcac"``.
+    params, fleet
+        Seed and tour time limit; MinMax search time.
+    progress
+        Called with each stage name: decompose, costs, tour, split, search, route.
+
+    Returns
+    -------
+    Plan
+        One route per boat used (ids ``boat1``..), stats a :class:`FleetStats`.
+
+    Raises
+    ------
+    InputError
+        ``k < 1``, an unknown algorithm, a start count that is neither 1 nor ``k``.
+    StartPoseError
+        A start pose off the navigable water.
+    """
+    from . import layout, tour_water
+
+    if not isinstance(k, int | np.integer) or k < 1:
+        raise InputError(f"expected the number of boats k >= 1, got {k!r}.")
+    if algorithm not in ALGORITHMS:
+        raise InputError(f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}.")
+    poses = _starts_for(starts, int(k))
+    for s in poses:
+        check_start(area, s)
+    t0 = time.perf_counter()
+    stage: dict[str, float] = {}
+    say = progress or (lambda _stage: None)
+
+    say("decompose")
+    t = time.perf_counter()
+    lay = layout.lay_out(area, boat, params.headland_rings, params.sweep_angle_deg)
+    stage["decompose"] = time.perf_counter() - t
+    n = len(lay.passes)
+    k_asked = int(k)
+    if k_asked > n:
+        warnings.warn(f"{k_asked} boats for {n} passes: planning {n} boats, one pass each.", stacklevel=2)
+        poses = poses[:n]
+
+    say("costs")
+    single = tour_water.solve_in_water(area, boat, lay.passes, poses[0], params, say, stage)
+    tour = [(int(i), bool(rv)) for i, rv in zip(single.tour.order, single.tour.reversed)]
+    t = time.perf_counter()
+    fc = FleetCosts(area, boat, lay.passes, poses)
+    fc.seed_hubs()
+    single_m = fc.settle(0, tour)
+    stage["costs"] += time.perf_counter() - t
+
+    say("split")
+    t = time.perf_counter()
+    visits = ALGORITHMS[algorithm](fc, tour, params, fleet, say)
+    stage["split+search"] = time.perf_counter() - t
+
+    say("route")
+    t = time.perf_counter()
+    order = [b for b in range(len(visits)) if visits[b]]
+    routes = tuple(fc.build(b, f"boat{j + 1}", visits[b]) for j, b in enumerate(order))
+    costs = tuple(fc.settle(b, visits[b]) for b in order)
+    lb = fleet_lower_bound(fc, len(poses))
+    stage["route"] = time.perf_counter() - t
+    assigned = sorted(i for v in visits for i, _ in v)
+    if assigned != list(range(n)):
+        raise RuntimeError("fleet plan does not assign every pass to exactly one boat; report this as a bug.")
+    stats = FleetStats(
+        n_cells=lay.n_cells,
+        n_passes=n,
+        n_headland=lay.n_headland,
+        sweep_angle_deg=lay.sweep_angle_deg,
+        area_m2=float(area.cover.area),
+        unreached_m2=lay.unreached_m2,
+        solver=f"{algorithm} ({single.solver} tour)",
+        runtime_s=time.perf_counter() - t0,
+        stage_s=stage,
+        algorithm=algorithm,
+        n_boats=k_asked,
+        n_used=len(order),
+        route_m=costs,
+        route_passes=tuple(len(visits[b]) for b in order),
+        max_m=max(costs),
+        ideal_m=single_m / k_asked,
+        lower_bound_m=lb,
+        single_tour_m=single_m,
+    )
+    return Plan(area, boat, tuple(lay.passes), routes, stats)
+
+
+def fleet_props(plan: Plan) -> dict[str, Any]:
+    """Extra ``plan`` Feature properties of a fleet plan (empty for a single-boat plan)."""
+    stats = plan.stats
+    return stats.properties(plan.boat.speed_mps) if isinstance(stats, FleetStats) else {}
+
+
+__all__ = ["ALGORITHMS", "FleetParams", "FleetStats", "fleet_lower_bound", "fleet_props", "plan_fleet"]

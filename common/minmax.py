@@ -1,0 +1,235 @@
+"""MinMax local search between boats' routes: make the longest route shorter.
+
+Moves, all taken from the longest route ``L`` (best improvement first):
+
+- *relocate*: a run of 1..``max_run`` consecutive passes of ``L`` goes into another route, at its
+  cheapest gap, in either direction;
+- *swap*: a run of 1..``max_swap`` passes of ``L`` and a run of 1..``max_swap`` passes of another
+  route change places, each run in its better direction.
+
+A move is priced by its insertion and removal deltas (known costs; unchecked transitions at their
+Dubins length, a lower bound); the two routes it touches are then re-optimised by the tour search
+(:func:`common.tour.solve_tour`, warm start, small kick budget), their transitions checked against
+the water, and the move kept only if, at true costs, both routes end shorter than the old longest.
+The search stops when no move lowers the longest route, or at the time limit. No randomness besides
+the tour search's seed: the same seed and budgets give the same routes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fleet_costs import FleetCosts, Visit
+from .tour import TourParams
+
+_EPS_M = 1e-6
+
+
+@dataclass(frozen=True)
+class MinMaxParams:
+    """Parameters of :func:`minmax_search`.
+
+    Parameters
+    ----------
+    time_limit_s
+        Wall-time cap in seconds, > 0.
+    max_run
+        Longest run of passes a relocate moves, >= 1.
+    max_swap
+        Longest run of passes on either side of a swap, >= 0 (0 = no swaps).
+    kicks
+        Kick budget of the tour search that re-optimises a touched route, >= 0.
+    seed
+        Seed of that tour search.
+    """
+
+    time_limit_s: float = 10.0
+    max_run: int = 8
+    max_swap: int = 2
+    kicks: int = 300
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.time_limit_s > 0:
+            raise ValueError(f"Expected time_limit_s > 0, got {self.time_limit_s!r}.")
+        if self.max_run < 1:
+            raise ValueError(f"Expected max_run >= 1, got {self.max_run!r}.")
+        if self.max_swap < 0 or self.kicks < 0:
+            raise ValueError(f"Expected max_swap >= 0 and kicks >= 0, got {self.max_swap!r}, {self.kicks!r}.")
+
+
+@dataclass(frozen=True)
+class _Move:
+    est_max: float
+    kind: str
+    target: int
+    i: int  # run start in L
+    length: int  # run length in L
+    gap: int  # relocate: gap in target; swap: run start in target
+    length_o: int  # swap: run length in target
+    flip: bool  # the run from L is inserted reversed
+    flip_o: bool  # swap: the run from the target is inserted reversed
+
+
+def _nodes(fc: FleetCosts, visits: list[Visit]) -> np.ndarray:
+    return fc.nodes(visits)
+
+
+def _flip_run(run: list[Visit]) -> list[Visit]:
+    return [(i, not rv) for i, rv in reversed(run)]
+
+
+def _removal(fc: FleetCosts, b: int, visits: list[Visit], run: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For every run (start s, length ``run``) of route ``b``: cost saved by removing it, its entry
+    node, its exit node and the internal cost (passes + transitions inside)."""
+    nodes = _nodes(fc, visits)  # 0: leave home, 2j+1 / 2j+2: entry / exit of pass j, last: home
+    m = len(visits)
+    s = np.arange(m - run + 1)
+    entry, exit_ = nodes[2 * s + 1], nodes[2 * (s + run - 1) + 2]
+    before, after = nodes[2 * s], nodes[2 * (s + run - 1) + 3]
+    trans = fc.cost(b, nodes[0::2], nodes[1::2])  # trans[j]: into pass j (j = m: home)
+    lengths = np.array([fc.passes[i].length_m for i, _ in visits])
+    inner_t = np.concatenate([[0.0], np.cumsum(trans[1:m])])  # transitions between passes 0..j
+    inner_l = np.concatenate([[0.0], np.cumsum(lengths)])
+    internal = inner_l[s + run] - inner_l[s] + inner_t[s + run - 1] - inner_t[s]
+    joined = fc.cost(b, before, after) if run < m else np.zeros(len(s))
+    saved = trans[s] + internal + trans[s + run] - joined
+    return saved, entry, exit_, internal
+
+
+def _gaps(fc: FleetCosts, b: int, visits: list[Visit]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Predecessor and successor node of every gap of route ``b`` and the transition it breaks."""
+    nodes = _nodes(fc, visits)
+    p, q = nodes[0::2], nodes[1::2]
+    if not visits:
+        return p, q, np.zeros(1)
+    return p, q, fc.cost(b, p, q)
+
+
+def _best_relocate(fc: FleetCosts, routes: list[list[Visit]], costs: list[float], L: int, p: MinMaxParams, tabu: set) -> _Move | None:
+    best: _Move | None = None
+    others = [o for o in range(len(routes)) if o != L]
+    m = len(routes[L])
+    for run in range(1, min(p.max_run, m - 1) + 1):
+        saved, a, z, internal = _removal(fc, L, routes[L], run)
+        new_l = costs[L] - saved
+        for o in others:
+            gp, gq, gc = _gaps(fc, o, routes[o])
+            fwd = fc.cost(o, gp[:, None], a[None, :]) + fc.cost(o, z[None, :], gq[:, None])
+            rev = fc.cost(o, gp[:, None], z[None, :]) + fc.cost(o, a[None, :], gq[:, None])
+            for flip, add in ((False, fwd), (True, rev)):
+                new_o = costs[o] + add - gc[:, None] + internal[None, :]
+                est = np.maximum(new_o, new_l[None, :])
+                g, s = np.unravel_index(int(np.argmin(est)), est.shape)
+                mv = _Move(float(est[g, s]), "relocate", o, int(s), run, int(g), 0, flip, False)
+                if mv.est_max < costs[L] - _EPS_M and (best is None or mv.est_max < best.est_max) and _key(mv) not in tabu:
+                    best = mv
+    return best
+
+
+def _best_swap(fc: FleetCosts, routes: list[list[Visit]], costs: list[float], L: int, p: MinMaxParams, tabu: set) -> _Move | None:
+    best: _Move | None = None
+    for o in (o for o in range(len(routes)) if o != L and routes[o]):
+        for run in range(1, min(p.max_swap, len(routes[L])) + 1):
+            sv_l, a_l, z_l, in_l = _removal(fc, L, routes[L], run)
+            nl = _nodes(fc, routes[L])
+            s_l = np.arange(len(sv_l))
+            pl, ql = nl[2 * s_l], nl[2 * (s_l + run - 1) + 3]  # neighbours of the run in L
+            for run_o in range(1, min(p.max_swap, len(routes[o])) + 1):
+                sv_o, a_o, z_o, in_o = _removal(fc, o, routes[o], run_o)
+                no = _nodes(fc, routes[o])
+                s_o = np.arange(len(sv_o))
+                po, qo = no[2 * s_o], no[2 * (s_o + run_o - 1) + 3]
+                # route L loses its run (s_l) and gets the run of o (s_o) in its place; and back
+                cut_l = costs[L] - sv_l[:, None]
+                join_l = fc.cost(L, pl, ql)[:, None]
+                ins_l_f = fc.cost(L, pl[:, None], a_o[None, :]) + fc.cost(L, z_o[None, :], ql[:, None])
+                ins_l_r = fc.cost(L, pl[:, None], z_o[None, :]) + fc.cost(L, a_o[None, :], ql[:, None])
+                join_o = fc.cost(o, po, qo)[None, :]
+                ins_o_f = fc.cost(o, po[None, :], a_l[:, None]) + fc.cost(o, z_l[:, None], qo[None, :])
+                ins_o_r = fc.cost(o, po[None, :], z_l[:, None]) + fc.cost(o, a_l[:, None], qo[None, :])
+                fl = np.minimum(ins_l_f, ins_l_r)
+                fo = np.minimum(ins_o_f, ins_o_r)
+                new_l = cut_l - join_l + fl + in_o[None, :]
+                new_o = costs[o] - sv_o[None, :] - join_o + fo + in_l[:, None]
+                # adjacent positions in one route never overlap here: the runs are in two routes
+                est = np.maximum(new_l, new_o)
+                i, j = np.unravel_index(int(np.argmin(est)), est.shape)
+                mv = _Move(
+                    float(est[i, j]), "swap", o, int(i), run, int(j), run_o,
+                    bool(ins_o_r[i, j] < ins_o_f[i, j]), bool(ins_l_r[i, j] < ins_l_f[i, j]),
+                )
+                if mv.est_max < costs[L] - _EPS_M and (best is None or mv.est_max < best.est_max) and _key(mv) not in tabu:
+                    best = mv
+    return best
+
+
+def _key(mv: _Move) -> tuple:
+    return (mv.kind, mv.target, mv.i, mv.length, mv.gap, mv.length_o, mv.flip, mv.flip_o)
+
+
+def _apply(routes: list[list[Visit]], L: int, mv: _Move) -> tuple[list[Visit], list[Visit]]:
+    rl, ro = routes[L], routes[mv.target]
+    run = rl[mv.i : mv.i + mv.length]
+    run_in = _flip_run(run) if mv.flip else run
+    if mv.kind == "relocate":
+        return rl[: mv.i] + rl[mv.i + mv.length :], ro[: mv.gap] + run_in + ro[mv.gap :]
+    run_o = ro[mv.gap : mv.gap + mv.length_o]
+    run_o_in = _flip_run(run_o) if mv.flip_o else run_o
+    return (
+        rl[: mv.i] + run_o_in + rl[mv.i + mv.length :],
+        ro[: mv.gap] + run_in + ro[mv.gap + mv.length_o :],
+    )
+
+
+def minmax_search(
+    fc: FleetCosts,
+    routes: list[list[Visit]],
+    params: MinMaxParams = MinMaxParams(),
+    say: Callable[[str], None] | None = None,
+) -> list[list[Visit]]:
+    """Move and swap passes between routes until the longest cannot be made shorter.
+
+    Parameters
+    ----------
+    fc
+        Costs of the fleet (boat ``b`` sails ``routes[b]``).
+    routes
+        Visits per boat; every pass in exactly one route.
+    params
+        Time limit, move sizes and the re-optimisation budget.
+
+    Returns
+    -------
+    list of list of Visit
+        The improved routes; the longest is never longer than before (at true costs).
+    """
+    t_end = time.perf_counter() + params.time_limit_s
+    routes = [list(r) for r in routes]
+    costs = [fc.settle(b, r) for b, r in enumerate(routes)]
+    tparams = TourParams(seed=params.seed, max_iterations=params.kicks)
+    tabu: set = set()
+    while time.perf_counter() < t_end and len(routes) > 1:
+        L = int(np.argmax(costs))
+        if len(routes[L]) <= 1:
+            break
+        cands = [m for m in (_best_relocate(fc, routes, costs, L, params, tabu), _best_swap(fc, routes, costs, L, params, tabu)) if m]
+        if not cands:
+            break
+        mv = min(cands, key=lambda m: m.est_max)
+        new_l, new_o = _apply(routes, L, mv)
+        o = mv.target
+        new_l = fc.solve(L, [i for i, _ in new_l], tparams, initial=new_l)
+        new_o = fc.solve(o, [i for i, _ in new_o], tparams, initial=new_o)
+        c_l, c_o = fc.settle(L, new_l), fc.settle(o, new_o)
+        if max(c_l, c_o) < costs[L] - _EPS_M:
+            routes[L], routes[o], costs[L], costs[o] = new_l, new_o, c_l, c_o
+            tabu.clear()
+        else:
+            tabu.add(_key(mv))
+            costs = [fc.route_cost(b, r) for b, r in enumerate(routes)]  # new overrides may apply
+    return routes
