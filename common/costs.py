@@ -52,7 +52,9 @@ class PassEnds:
         if entry.ndim != 2 or entry.shape[1] != 3 or entry.shape[0] % 2 or entry.shape[0] < 2:
             raise ValueError(f"Expected entry of shape (2n + 2, 3), got {entry.shape}.")
         if lengths.shape[0] != entry.shape[0] // 2 - 1:
-            raise ValueError(f"Expected pass_length_m of shape ({entry.shape[0] // 2 - 1},), got {lengths.shape}.")
+            raise ValueError(
+                f"Expected pass_length_m of shape ({entry.shape[0] // 2 - 1},), got {lengths.shape}."
+            )
         if not np.all(np.isfinite(entry)) or not np.all(np.isfinite(lengths)) or np.any(lengths < 0.0):
             raise ValueError("Expected finite entry poses and finite pass_length_m >= 0.")
         if not (self.turn_radius_m > 0.0 and math.isfinite(self.turn_radius_m)):
@@ -189,12 +191,20 @@ def cost(u: int, v: int, entry: np.ndarray, r: float, keys: np.ndarray, vals: np
         i = np.searchsorted(keys, key)
         if i < keys.shape[0] and keys[i] == key:
             return vals[i]
-    return dubins.length(entry[u, 0], entry[u, 1], entry[u, 2] + math.pi, entry[v, 0], entry[v, 1], entry[v, 2], r)
+    return dubins.length(
+        entry[u, 0], entry[u, 1], entry[u, 2] + math.pi, entry[v, 0], entry[v, 1], entry[v, 2], r
+    )
 
 
 @numba.njit(cache=True)
 def _costs_kernel(
-    us: np.ndarray, vs: np.ndarray, entry: np.ndarray, r: float, keys: np.ndarray, vals: np.ndarray, out: np.ndarray
+    us: np.ndarray,
+    vs: np.ndarray,
+    entry: np.ndarray,
+    r: float,
+    keys: np.ndarray,
+    vals: np.ndarray,
+    out: np.ndarray,
 ) -> None:
     for i in range(us.shape[0]):
         out[i] = cost(us[i], vs[i], entry, r, keys, vals)

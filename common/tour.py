@@ -49,7 +49,7 @@ class TourParams:
         Safety cap on the run time in seconds, > 0; ``None`` = no cap.
     max_iterations
         Number of kicks of the iterated local search, >= 0; ``None`` = scaled to the instance
-        (``max(5000, 50 n)``).
+        (``max(5000, 30 n)``).
     neighbours
         Candidate partners per node in the neighbour lists, >= 1.
     """
@@ -73,7 +73,7 @@ class TourParams:
 
     def iterations_for(self, n_passes: int) -> int:
         """The kick budget for ``n_passes`` passes."""
-        return self.max_iterations if self.max_iterations is not None else max(5000, 50 * n_passes)
+        return self.max_iterations if self.max_iterations is not None else max(5000, 30 * n_passes)
 
 
 @dataclass(frozen=True)
@@ -189,11 +189,10 @@ def solve_tour(
     budget = params.iterations_for(n) if n >= 2 else 0
     done = 0
     tour_moves.seed_rng(int(params.seed))
-    best_t = t.copy()
     deadline = None if params.time_limit_s is None else t0 + params.time_limit_s
     while done < budget and (deadline is None or time.perf_counter() < deadline):
         step = min(_CHUNK, budget - done)
-        current, _ = tour_moves.ils(t, pos, *args, step, _MAX_RUN, _ACCEPT_M, current, best_t)
+        current, _ = tour_moves.ils(t, pos, *args, step, _MAX_RUN, _ACCEPT_M, current)
         done += step
     order, rev = _from_cycle(t, n)
     return Tour(order, rev, tour_cost(ends, order, rev, o), done, time.perf_counter() - t0)

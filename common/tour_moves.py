@@ -321,13 +321,13 @@ def seed_rng(seed: int) -> None:
 
 
 @numba.njit(cache=True)
-def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, accept_m, current, best_t):  # type: ignore[no-untyped-def]
+def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, accept_m, current):  # type: ignore[no-untyped-def]
     """Iterated local search: ``n_kicks`` kicks, each kept if it changes the cost by < ``accept_m``.
 
     With ``accept_m`` a hair above zero, kicks to tours of equal cost are kept too (plateau moves).
 
-    ``best_t`` holds a copy of the current tour, used when a kick's journal overflows. Returns the
-    new current cost (transitions only, metres) and the number of accepted kicks.
+    A kick whose journal overflows (thousands of reversals, rare) is kept whatever its cost.
+    Returns the new current cost (transitions only, metres) and the number of accepted kicks.
     """
     m = t.shape[0]
     journal = np.empty((4096, 2), dtype=np.int64)
@@ -340,16 +340,12 @@ def ils(t, pos, entry, r, keys, vals, nb, nc, n_kicks, max_run, accept_m, curren
         jn[0] = 0
         delta = _kick(t, pos, entry, r, keys, vals, max_run, journal, jn, queue, inq, qs)
         delta -= local_search(t, pos, entry, r, keys, vals, nb, nc, journal, jn, queue, inq, qs)
-        if delta < accept_m:
+        if jn[0] > journal.shape[0]:  # too long to undo (rare): keep it, recount the cost
+            current = cycle_cost(t, entry, r, keys, vals)
+            accepted += 1
+        elif delta < accept_m:
             current += delta
             accepted += 1
-            if jn[0] > journal.shape[0]:
-                current = cycle_cost(t, entry, r, keys, vals)
-            best_t[:] = t
-        elif jn[0] <= journal.shape[0]:
-            undo(t, pos, journal, jn, 0)
         else:
-            t[:] = best_t
-            for k in range(m):
-                pos[t[k]] = k
+            undo(t, pos, journal, jn, 0)
     return current, accepted

@@ -19,8 +19,13 @@ def _flip(q: np.ndarray) -> np.ndarray:
 def test_build_follows_the_node_model() -> None:
     """Entry of 2i is the start with the pass heading, of 2i+1 the end with heading + pi; depot last."""
     ends = PassEnds.build(
-        np.array([[0.0, 0.0], [10.0, 0.0]]), np.array([[0.0, 50.0], [10.0, 50.0]]), None, None, None,
-        (5.0, -20.0, 0.3), 4.0,
+        np.array([[0.0, 0.0], [10.0, 0.0]]),
+        np.array([[0.0, 50.0], [10.0, 50.0]]),
+        None,
+        None,
+        None,
+        (5.0, -20.0, 0.3),
+        4.0,
     )
     assert ends.n_passes == 2 and ends.n_nodes == 6
     np.testing.assert_allclose(ends.entry[0], [0.0, 0.0, math.pi / 2])

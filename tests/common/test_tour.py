@@ -78,7 +78,9 @@ def test_override_makes_the_tour_avoid_a_transition(wide_field: PassEnds) -> Non
     u, v = int(nodes[4]), int(nodes[5])  # a transition the first tour uses
     o = Overrides.from_dict({(u, v): 1e5})
     second = solve_tour(wide_field, TourParams(max_iterations=1000), overrides=o, initial=first)
-    _assert_valid(Tour(second.order, second.reversed, tour_cost(wide_field, second.order, second.reversed)), wide_field)
+    _assert_valid(
+        Tour(second.order, second.reversed, tour_cost(wide_field, second.order, second.reversed)), wide_field
+    )
     used = {frozenset(p) for p in zip(second.nodes()[0::2].tolist(), second.nodes()[1::2].tolist())}
     assert frozenset((u, v)) not in used
     assert second.cost_m == pytest.approx(tour_cost(wide_field, second.order, second.reversed, o))
