@@ -136,6 +136,7 @@ class Vehicle:
         self.received: dict[str, int] = {}
         self.reboots = 0
         self._reboot_pending = False
+        self._after_ack: list[mavlink.MAVLink_message] = []
         self._load_state()
         self._boot(now_sim, first=True)
 
@@ -398,11 +399,19 @@ class Vehicle:
 
     def _on_command_long(self, msg: mavlink.MAVLink_message) -> None:
         p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
-        self._ack(int(msg.command), self._command(int(msg.command), p, msg), msg)
+        self._run_command(int(msg.command), p, msg)
 
     def _on_command_int(self, msg: mavlink.MAVLink_message) -> None:
         p = (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z)
-        self._ack(int(msg.command), self._command(int(msg.command), p, msg), msg)
+        self._run_command(int(msg.command), p, msg)
+
+    def _run_command(self, command: int, p: tuple[float, ...], msg: mavlink.MAVLink_message) -> None:
+        self._after_ack = []
+        self._ack(command, self._command(command, p, msg), msg)
+        # Like ArduPilot, requested messages follow the COMMAND_ACK (they are queued, not sent inline).
+        for reply in self._after_ack:
+            self._send_message(reply)
+        self._after_ack = []
 
     # ----------------------------------------------------------------- commands
     def _set_mode(self, mode: int) -> int:
@@ -442,7 +451,7 @@ class Vehicle:
                 else m.MAV_RESULT_UNSUPPORTED
         if command == m.MAV_CMD_GET_MESSAGE_INTERVAL:
             interval = self.streams.interval_s(int(p[0]))
-            self._send_message(m.MAVLink_message_interval_message(
+            self._after_ack.append(m.MAVLink_message_interval_message(
                 int(p[0]), -1 if math.isinf(interval) else int(interval * 1e6)))
             return m.MAV_RESULT_ACCEPTED
         if command == m.MAV_CMD_REQUEST_MESSAGE:
@@ -478,19 +487,19 @@ class Vehicle:
     def _send_requested(self, msg_id: int) -> int:
         m = mavlink
         if msg_id == AUTOPILOT_VERSION:
-            self._send_message(m.MAVLink_autopilot_version_message(
+            self._after_ack.append(m.MAVLink_autopilot_version_message(
                 CAPABILITIES, (4 << 24) | (5 << 16) | (7 << 8) | 255, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
                 0x1209, 0x5740, self.config.sysid, [0] * 18))
             return m.MAV_RESULT_ACCEPTED
         if msg_id == HOME_POSITION:
-            self._send_message(m.MAVLink_home_position_message(
+            self._after_ack.append(m.MAVLink_home_position_message(
                 self.home_lat_e7, self.home_lon_e7, 0, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
                 int(self._unix_time(self.sim_t) * 1e6)))
             return m.MAV_RESULT_ACCEPTED
         builder = _BUILDERS.get(msg_id)
         if builder is None:
             return m.MAV_RESULT_UNSUPPORTED
-        self._send_message(builder(self.snapshot()))
+        self._after_ack.append(builder(self.snapshot()))
         return m.MAV_RESULT_ACCEPTED
 
     def close(self) -> None:

@@ -7,9 +7,11 @@ Endpoint grammar (pure, see ``parse_endpoint``)::
     tcp:HOST:PORT      the SITL listens; the newest client replaces the previous one (ArduPilot's 5760)
     pty                a new pseudo-terminal; the agent opens its slave path with pyserial
 
-Pacing models an 8N1 serial line or telemetry radio of N baud: N/10 bytes per second each way, whole
-MAVLink packets at a time. Telemetry (droppable) packets are skipped when the transmit queue is full,
-as ArduPilot skips stream messages when a UART has no room; protocol replies always queue.
+Pacing models an 8N1 serial line or telemetry radio of N baud: each packet occupies the line for
+len x 10 / N seconds and is delivered when its last byte would arrive, one packet after the other,
+each way independently (full duplex). As in ArduPilot's GCS_MAVLINK, protocol replies (mission, command, param)
+go out before stream messages, and a stream message is skipped when the transmit buffer has no room
+for it, so telemetry only takes the bandwidth that is left over.
 """
 
 from __future__ import annotations
@@ -278,20 +280,6 @@ def open_transport(endpoint: Endpoint) -> Transport:
     return PtyTransport()
 
 
-class _Bucket:
-    """Token bucket in bytes; ``rate`` 0 means unlimited."""
-
-    def __init__(self, rate_bps: float, now: float) -> None:
-        self.rate = rate_bps
-        self.tokens = 0.0
-        self.last = now
-        self.burst = max(64.0, rate_bps * 0.005)
-
-    def refill(self, now: float) -> None:
-        self.tokens = min(self.burst, self.tokens + (now - self.last) * self.rate)
-        self.last = now
-
-
 class Link:
     """A transport plus pacing, a transmit queue, corruption and drop-out.
 
@@ -311,11 +299,13 @@ class Link:
         self.transport = transport
         self.baud = baud
         self._rate = baud / 10.0
-        self._out: deque[bytes] = deque()
+        self._out: deque[bytes] = deque()  # protocol replies, sent first
+        self._out_low: deque[bytes] = deque()  # stream (telemetry) messages
         self._out_bytes = 0
-        self._in: deque[bytes] = deque()
-        self._tx = _Bucket(self._rate, now)
-        self._rx = _Bucket(self._rate, now)
+        self._in: deque[tuple[float, bytes]] = deque()  # (delivery time, bytes)
+        self._rx_free = now  # when the inbound line finishes the last chunk queued on it
+        self._tx_free = now  # when the outbound line finishes the packet in flight
+        self._in_flight: bytes | None = None
         self._rng = rng
         self.corrupt_fraction = 0.0
         self.down = False
@@ -323,14 +313,16 @@ class Link:
         self.bytes_received = 0
         self.corrupted_bytes = 0
         self.dropped_packets = 0
-        # Room for stream messages: about 50 ms of line time, like a small UART transmit buffer.
-        self._soft_limit = max(300, int(self._rate * 0.05)) if baud else 16 * 1024
+        # Room for stream messages: about 20 ms of line time (at least one packet), like a small UART
+        # transmit buffer; unpaced links get a generous buffer.
+        self._soft_limit = max(64, int(self._rate * 0.02)) if baud else 16 * 1024
 
     def tx_delay_s(self) -> float:
         """Return the wall seconds until a packet queued now, plus ~100 bytes each way, gets through."""
         if not self.baud:
             return 0.0
-        return (self._out_bytes + 200) / self._rate
+        in_flight = len(self._in_flight) if self._in_flight else 0
+        return (self._out_bytes + in_flight + 200) / self._rate
 
     def send(self, packet: bytes, droppable: bool) -> None:
         """Queue ``packet``; a droppable (telemetry) packet is skipped when the queue is full."""
@@ -339,7 +331,7 @@ class Link:
         if (droppable and self._out_bytes > self._soft_limit) or self._out_bytes > HARD_QUEUE_LIMIT:
             self.dropped_packets += 1
             return
-        self._out.append(packet)
+        (self._out_low if droppable else self._out).append(packet)
         self._out_bytes += len(packet)
 
     def _corrupt(self, packet: bytes) -> bytes:
@@ -356,23 +348,31 @@ class Link:
         """Move bytes both ways as far as the line rate allows; return the received bytes now due."""
         incoming = self.transport.read()
         if incoming and not self.down:
-            self._in.append(incoming)
             self.bytes_received += len(incoming)
+            if self.baud:
+                self._rx_free = max(now, self._rx_free) + len(incoming) / self._rate
+                self._in.append((self._rx_free, incoming))
+            else:
+                self._in.append((now, incoming))
         received = bytearray()
-        self._rx.refill(now)
-        while self._in and (not self.baud or self._rx.tokens >= 0):
-            chunk = self._in.popleft()
-            self._rx.tokens -= len(chunk)
-            received += chunk
-        self._tx.refill(now)
-        while self._out and (not self.baud or self._tx.tokens >= 0):
-            packet = self._out[0]
-            if not self.transport.write(self._corrupt(packet)):
-                break
-            self._out.popleft()
-            self._out_bytes -= len(packet)
-            self._tx.tokens -= len(packet)
-            self.bytes_sent += len(packet)
+        while self._in and self._in[0][0] <= now:
+            received += self._in.popleft()[1]
+        while True:
+            if self._in_flight is None:
+                if not (self._out or self._out_low):
+                    break
+                queue = self._out if self._out else self._out_low
+                packet = queue.popleft()
+                self._out_bytes -= len(packet)
+                self._in_flight = self._corrupt(packet)
+                if self.baud:
+                    self._tx_free = max(now, self._tx_free) + len(self._in_flight) / self._rate
+            if self.baud and now < self._tx_free:
+                break  # the line is still busy with this packet
+            if not self.transport.write(self._in_flight):
+                break  # transport full (nobody reading a pty): retry on the next pump
+            self.bytes_sent += len(self._in_flight)
+            self._in_flight = None
         return bytes(received)
 
     def set_down(self, down: bool) -> None:
@@ -380,7 +380,9 @@ class Link:
         self.down = down
         if down:
             self._out.clear()
+            self._out_low.clear()
             self._in.clear()
+            self._in_flight = None
             self._out_bytes = 0
 
     def close(self) -> None:

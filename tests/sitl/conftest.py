@@ -1,0 +1,71 @@
+"""Shared fixtures: a SITL running in a background thread on free loopback ports, and a GCS for it."""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import pytest
+
+import sitl_gcs
+from sitl.geo import LonLat
+from sitl.link import parse_endpoint
+from sitl.simulator import SimConfig, Simulator
+
+HOME = LonLat(10.0, 59.0)
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """Return a currently unused loopback port for UDP (default) or TCP."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def client_device(sim: Simulator, boat: int = 1) -> str:
+    """Return the pymavlink device string that reaches boat ``boat`` of ``sim``."""
+    desc = sim.boats[boat - 1].mavlink
+    if desc.startswith("udpin:"):
+        return "udpout:" + desc[len("udpin:"):]
+    return desc  # tcp:HOST:PORT and pty paths are what pymavlink takes
+
+
+@pytest.fixture
+def make_sim() -> Iterator[Callable[..., Simulator]]:
+    """Factory: ``make_sim(kind="udpin", **SimConfig fields)`` starts a SITL (speedup 40, one boat at
+    HOME on a free port) in a background thread; every one is stopped at teardown."""
+    started: list[Simulator] = []
+
+    def make(kind: str = "udpin", **overrides: Any) -> Simulator:
+        if kind == "pty":
+            endpoint = parse_endpoint("pty")
+        else:
+            port = free_port(socket.SOCK_DGRAM if kind == "udpin" else socket.SOCK_STREAM)
+            endpoint = parse_endpoint(f"{kind}:127.0.0.1:{port}")
+        fields: dict[str, Any] = {"homes": (HOME,), "speedup": 40.0, "mavlink": endpoint, "seed": 1}
+        fields.update(overrides)
+        sim = Simulator(SimConfig(**fields))
+        sim.start()
+        started.append(sim)
+        return sim
+
+    yield make
+    for sim in started:
+        sim.stop()
+
+
+@pytest.fixture
+def gcs(make_sim: Callable[..., Simulator]) -> Iterator[Callable[..., tuple[Simulator, Any]]]:
+    """Factory: ``gcs(kind, **config)`` returns (sim, connected pymavlink GCS); closed at teardown."""
+    conns: list[Any] = []
+
+    def connect(kind: str = "udpin", **overrides: Any) -> tuple[Simulator, Any]:
+        sim = make_sim(kind, **overrides)
+        m = sitl_gcs.connect(client_device(sim))
+        conns.append(m)
+        return sim, m
+
+    yield connect
+    for m in conns:
+        m.close()
