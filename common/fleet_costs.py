@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from .assemble import build_route
-from .costs import Overrides, PassEnds, transition_costs
+from .costs import Overrides, PassEnds, neighbour_lists, transition_costs
 from .dubins import length as _dubins_length
 from .route import Route
 from .tour import Tour, TourParams, solve_tour
@@ -238,6 +238,11 @@ class FleetCosts:
                 0.0,
             )
         visits: list[Visit] = list(initial) if warm is not None else []
+        if warm is None:  # a cold start: check the candidate transitions first, as tour_water does
+            ends, _ = self.sub_ends(b, ids)
+            glob = np.array([2 * g + d for g in ids for d in (0, 1)] + [2 * self.n, 2 * self.n + 1], dtype=np.int64)
+            nb = neighbour_lists(ends, params.neighbours)
+            self.check(b, glob[np.repeat(np.arange(ends.n_nodes), nb.shape[1])], glob[nb.ravel()])
         for _ in range(_MAX_ROUNDS):
             ends, over = self.sub_ends(b, ids)
             tour = solve_tour(ends, params, over or None, initial=warm)
