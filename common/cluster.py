@@ -13,7 +13,7 @@ pass lengths (so long and short passes weigh as they sail); boat ``b``'s target 
 start to its nearest pass midpoint, so work plus the trip out and back is the same for all boats.
 Boats are served nearest first; each cluster grows by BFS from the unassigned pass nearest its
 boat's start, jumping to the nearest unassigned pass when its component runs out; the last cluster
-takes what is left.
+takes what is left. A pass joins a cluster only if that leaves its work nearer the target.
 
 References
 ----------
@@ -84,6 +84,8 @@ def bfs_clusters(
             i, edge = queue.popleft()
             if not free[i]:
                 continue
+            if clusters[b] and work + 0.5 * (length[i] + edge) > target[b]:
+                break  # nearer the target without this pass than with it
             free[i] = False
             clusters[b].append(i)
             work += length[i] + edge  # c(C): the BFS edge that reached the pass, plus its length
