@@ -21,9 +21,9 @@ from .guidance import GRAVITY_MPS2, ControlLimits, Point
 from .items import FENCE, MISSION, RALLY, MissionItem, home_item, mavlink
 from .link import Link, Transport
 from .mission import MissionProtocol
-from .navigator import AUTO, GUIDED, HOLD, MODE_NAMES, RTL, Navigator, Tuning, degrees_per_second
+from .navigator import AUTO, GUIDED, MODE_NAMES, RTL, Navigator, Tuning, degrees_per_second
 from .params import ParamStore, rover_param_specs
-from .streams import (AUTOPILOT_VERSION, HOME_POSITION, MISSION_CURRENT, StreamScheduler)
+from .streams import AUTOPILOT_VERSION, HOME_POSITION, MISSION_CURRENT, StreamScheduler
 
 log = logging.getLogger(__name__)
 
@@ -32,10 +32,14 @@ GPS_PERIOD_S = 0.2
 EKF_TAU_S = 1.0
 FORCE_ARM_MAGIC = 21196
 CAPABILITIES = (
-    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 )
 MISSION_STATE_NO_MISSION = 1
 MISSION_STATE_NOT_STARTED = 2
@@ -104,8 +108,15 @@ class Vehicle:
         Random source for noise and corruption (seed it for repeatable runs).
     """
 
-    def __init__(self, config: VehicleConfig, transport: Transport, now_sim: float, now_wall: float,
-                 unix_time: Callable[[float], float], rng: random.Random) -> None:
+    def __init__(
+        self,
+        config: VehicleConfig,
+        transport: Transport,
+        now_sim: float,
+        now_wall: float,
+        unix_time: Callable[[float], float],
+        rng: random.Random,
+    ) -> None:
         self.config = config
         self.frame = LocalFrame(config.home)
         self._unix_time = unix_time
@@ -117,12 +128,20 @@ class Vehicle:
         self.boat = Boat(Hull(config.turn_radius_m, config.max_speed_mps), BoatState())
         self.home_lat_e7, self.home_lon_e7 = _e7(config.home.lat), _e7(config.home.lon)
         self.mission = MissionProtocol(
-            self._send, self._home_item, self._may_clear, self._plan_changed, self.statustext,
+            self._send,
+            self._home_item,
+            self._may_clear,
+            self._plan_changed,
+            self.statustext,
             self.link.tx_delay_s,
             {MISSION: config.mission_capacity, FENCE: config.fence_capacity, RALLY: config.rally_capacity},
         )
-        self.nav = Navigator(lambda seq: self.mission.item(MISSION, seq), lambda: self.mission.count(MISSION),
-                             self._to_local, self._nav_event)
+        self.nav = Navigator(
+            lambda seq: self.mission.item(MISSION, seq),
+            lambda: self.mission.count(MISSION),
+            self._to_local,
+            self._nav_event,
+        )
         self.streams = StreamScheduler()
         self.sim_t = now_sim
         self.boot_t = now_sim
@@ -147,7 +166,11 @@ class Vehicle:
     def position_lonlat(self, estimated: bool = False) -> tuple[float, float]:
         """Return the (lon, lat) of the boat: truth, or the autopilot's estimate."""
         s = self.boat.state
-        e, n = (s.east_m + self._ekf_err[0], s.north_m + self._ekf_err[1]) if estimated else (s.east_m, s.north_m)
+        e, n = (
+            (s.east_m + self._ekf_err[0], s.north_m + self._ekf_err[1])
+            if estimated
+            else (s.east_m, s.north_m)
+        )
         return self.frame.to_lonlat(e, n)
 
     def _estimate(self) -> Point:
@@ -170,8 +193,9 @@ class Vehicle:
         p = self.params
         cruise = p["WP_SPEED"] if p["WP_SPEED"] > 0 else p["CRUISE_SPEED"]
         accel = p["ATC_ACCEL_MAX"] if p["ATC_ACCEL_MAX"] > 0 else 1.0
-        limits = ControlLimits(p["TURN_RADIUS"], degrees_per_second(p["ATC_STR_RAT_MAX"]),
-                               p["ATC_TURN_MAX_G"] * GRAVITY_MPS2)
+        limits = ControlLimits(
+            p["TURN_RADIUS"], degrees_per_second(p["ATC_STR_RAT_MAX"]), p["ATC_TURN_MAX_G"] * GRAVITY_MPS2
+        )
         return Tuning(p["WP_RADIUS"], cruise, accel, limits)
 
     @property
@@ -194,7 +218,9 @@ class Vehicle:
             try:
                 persist.save(self.config.state_path, self.mission.plans, self.params.as_dict())
             except OSError as error:
-                log.error("boat %d: cannot save state to %s: %s", self.config.sysid, self.config.state_path, error)
+                log.error(
+                    "boat %d: cannot save state to %s: %s", self.config.sysid, self.config.state_path, error
+                )
 
     def _boot(self, now_sim: float, first: bool = False) -> None:
         """Power-on: MANUAL and disarmed, streams at defaults, HOME at the current position."""
@@ -252,8 +278,11 @@ class Vehicle:
         self._send_message(mavlink.MAVLink_statustext_message(severity, text[:50].encode("ascii", "replace")))
 
     def _ack(self, command: int, result: int, msg: mavlink.MAVLink_message) -> None:
-        self._send_message(mavlink.MAVLink_command_ack_message(
-            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+        self._send_message(
+            mavlink.MAVLink_command_ack_message(
+                command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
 
     def _nav_event(self, kind: str, value: object) -> None:
         if kind == "reached":
@@ -270,7 +299,9 @@ class Vehicle:
             return MISSION_STATE_NO_MISSION
         if self.nav.complete:
             return MISSION_STATE_COMPLETE
-        return MISSION_STATE_ACTIVE if self.nav.mode == AUTO and self.nav.started else MISSION_STATE_NOT_STARTED
+        return (
+            MISSION_STATE_ACTIVE if self.nav.mode == AUTO and self.nav.started else MISSION_STATE_NOT_STARTED
+        )
 
     def snapshot(self) -> telemetry.Snapshot:
         """Return what telemetry reports now."""
@@ -278,11 +309,26 @@ class Vehicle:
         lon, lat = self.position_lonlat(estimated=True)
         glon, glat = self.frame.to_lonlat(s.east_m + self._gps_err[0], s.north_m + self._gps_err[1])
         return telemetry.Snapshot(
-            self.time_boot_ms, int(self._unix_time(self.sim_t) * 1e6), _e7(lat), _e7(lon), _e7(glat), _e7(glon),
-            self.gps_sigma_m, s.heading_rad, s.yaw_rate_rad_s, s.speed_mps, s.ground_north_mps,
-            s.ground_east_mps, self.config.max_speed_mps, self.nav.mode, self.nav.armed,
-            int(self.params["FRAME_CLASS"]), self.nav.current_seq, max(self.mission.count(MISSION) - 1, 0),
-            self._mission_state(), self.comm_errors,
+            self.time_boot_ms,
+            int(self._unix_time(self.sim_t) * 1e6),
+            _e7(lat),
+            _e7(lon),
+            _e7(glat),
+            _e7(glon),
+            self.gps_sigma_m,
+            s.heading_rad,
+            s.yaw_rate_rad_s,
+            s.speed_mps,
+            s.ground_north_mps,
+            s.ground_east_mps,
+            self.config.max_speed_mps,
+            self.nav.mode,
+            self.nav.armed,
+            int(self.params["FRAME_CLASS"]),
+            self.nav.current_seq,
+            max(self.mission.count(MISSION) - 1, 0),
+            self._mission_state(),
+            self.comm_errors,
         )
 
     # ----------------------------------------------------------------- main update
@@ -318,11 +364,15 @@ class Vehicle:
         if self.sim_t >= self._next_gps_t:
             self._next_gps_t += GPS_PERIOD_S
             sigma = self.gps_sigma_m
-            self._gps_err = (self._rng.gauss(0, sigma), self._rng.gauss(0, sigma)) if sigma > 0 else (0.0, 0.0)
+            self._gps_err = (
+                (self._rng.gauss(0, sigma), self._rng.gauss(0, sigma)) if sigma > 0 else (0.0, 0.0)
+            )
             # The EKF smooths the fixes: a first-order low-pass of the GPS error.
             a = GPS_PERIOD_S / EKF_TAU_S
-            self._ekf_err = (self._ekf_err[0] + a * (self._gps_err[0] - self._ekf_err[0]),
-                             self._ekf_err[1] + a * (self._gps_err[1] - self._ekf_err[1]))
+            self._ekf_err = (
+                self._ekf_err[0] + a * (self._gps_err[0] - self._ekf_err[0]),
+                self._ekf_err[1] + a * (self._gps_err[1] - self._ekf_err[1]),
+            )
         s = self.boat.state
         tuning = self._tuning()
         demand = self.nav.step(self._estimate(), s.heading_rad, s.speed_mps, self.sim_t, tuning)
@@ -355,8 +405,11 @@ class Vehicle:
             self.statustext(mavlink.MAV_SEVERITY_WARNING, f"Mission set current {msg.seq} failed")
 
     def _on_set_mode(self, msg: mavlink.MAVLink_message) -> None:
-        result = self._set_mode(int(msg.custom_mode)) if msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED \
+        result = (
+            self._set_mode(int(msg.custom_mode))
+            if msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             else mavlink.MAV_RESULT_UNSUPPORTED
+        )
         # ArduPilot acknowledges the SET_MODE message with a COMMAND_ACK whose command is the message id.
         self._ack(mavlink.MAVLINK_MSG_ID_SET_MODE, result, msg)
 
@@ -368,8 +421,9 @@ class Vehicle:
         self.nav.set_guided_target(self._to_local(int(msg.lat_int), int(msg.lon_int)), self._estimate())
 
     def _on_request_data_stream(self, msg: mavlink.MAVLink_message) -> None:
-        self.streams.request_data_stream(int(msg.req_stream_id), float(msg.req_message_rate),
-                                         bool(msg.start_stop), self.sim_t)
+        self.streams.request_data_stream(
+            int(msg.req_stream_id), float(msg.req_message_rate), bool(msg.start_stop), self.sim_t
+        )
 
     def _on_param_request_list(self, msg: mavlink.MAVLink_message) -> None:
         for name in self.params.names():
@@ -393,9 +447,15 @@ class Vehicle:
         self._send_param(name)  # the current value: the new one, or the old one after a refusal
 
     def _send_param(self, name: str) -> None:
-        self._send_message(mavlink.MAVLink_param_value_message(
-            name.encode("ascii"), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
-            len(self.params), self.params.index(name)))
+        self._send_message(
+            mavlink.MAVLink_param_value_message(
+                name.encode("ascii"),
+                self.params[name],
+                mavlink.MAV_PARAM_TYPE_REAL32,
+                len(self.params),
+                self.params.index(name),
+            )
+        )
 
     def _on_command_long(self, msg: mavlink.MAVLink_message) -> None:
         p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
@@ -437,8 +497,11 @@ class Vehicle:
                 return m.MAV_RESULT_DENIED
             return self._set_mode(AUTO)
         if command == m.MAV_CMD_DO_SET_MISSION_CURRENT:
-            return m.MAV_RESULT_ACCEPTED if self.nav.set_current(int(p[0]), self._estimate(), self.sim_t) \
+            return (
+                m.MAV_RESULT_ACCEPTED
+                if self.nav.set_current(int(p[0]), self._estimate(), self.sim_t)
                 else m.MAV_RESULT_DENIED
+            )
         if command == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return self._set_mode(RTL)
         if command == m.MAV_CMD_DO_CHANGE_SPEED:
@@ -447,12 +510,18 @@ class Vehicle:
             self.nav.set_speed(p[1])
             return m.MAV_RESULT_ACCEPTED
         if command == m.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return m.MAV_RESULT_ACCEPTED if self.streams.set_interval(int(p[0]), p[1], self.sim_t) \
+            return (
+                m.MAV_RESULT_ACCEPTED
+                if self.streams.set_interval(int(p[0]), p[1], self.sim_t)
                 else m.MAV_RESULT_UNSUPPORTED
+            )
         if command == m.MAV_CMD_GET_MESSAGE_INTERVAL:
             interval = self.streams.interval_s(int(p[0]))
-            self._after_ack.append(m.MAVLink_message_interval_message(
-                int(p[0]), -1 if math.isinf(interval) else int(interval * 1e6)))
+            self._after_ack.append(
+                m.MAVLink_message_interval_message(
+                    int(p[0]), -1 if math.isinf(interval) else int(interval * 1e6)
+                )
+            )
             return m.MAV_RESULT_ACCEPTED
         if command == m.MAV_CMD_REQUEST_MESSAGE:
             return self._send_requested(int(p[0]))
@@ -487,14 +556,39 @@ class Vehicle:
     def _send_requested(self, msg_id: int) -> int:
         m = mavlink
         if msg_id == AUTOPILOT_VERSION:
-            self._after_ack.append(m.MAVLink_autopilot_version_message(
-                CAPABILITIES, (4 << 24) | (5 << 16) | (7 << 8) | 255, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                0x1209, 0x5740, self.config.sysid, [0] * 18))
+            self._after_ack.append(
+                m.MAVLink_autopilot_version_message(
+                    CAPABILITIES,
+                    (4 << 24) | (5 << 16) | (7 << 8) | 255,
+                    0,
+                    0,
+                    0,
+                    [0] * 8,
+                    [0] * 8,
+                    [0] * 8,
+                    0x1209,
+                    0x5740,
+                    self.config.sysid,
+                    [0] * 18,
+                )
+            )
             return m.MAV_RESULT_ACCEPTED
         if msg_id == HOME_POSITION:
-            self._after_ack.append(m.MAVLink_home_position_message(
-                self.home_lat_e7, self.home_lon_e7, 0, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-                int(self._unix_time(self.sim_t) * 1e6)))
+            self._after_ack.append(
+                m.MAVLink_home_position_message(
+                    self.home_lat_e7,
+                    self.home_lon_e7,
+                    0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    [1.0, 0.0, 0.0, 0.0],
+                    0.0,
+                    0.0,
+                    0.0,
+                    int(self._unix_time(self.sim_t) * 1e6),
+                )
+            )
             return m.MAV_RESULT_ACCEPTED
         builder = _BUILDERS.get(msg_id)
         if builder is None:
@@ -509,7 +603,7 @@ class Vehicle:
 
 
 def _e7(degrees: float) -> int:
-    return int(round(degrees * 1e7))
+    return round(degrees * 1e7)
 
 
 def _param_id(raw: bytes | str) -> str:

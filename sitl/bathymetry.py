@@ -102,7 +102,7 @@ def parse_bathymetry(text: str) -> Bathymetry:
         return DefaultBathymetry()
     if text.startswith("const:"):
         try:
-            value = float(text[len("const:"):])
+            value = float(text[len("const:") :])
         except ValueError:
             raise BathymetryError(f"Expected const:DEPTH_M with a number, got {text!r}.") from None
         if not (math.isfinite(value) and value >= MIN_DEPTH_M):

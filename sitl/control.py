@@ -28,7 +28,7 @@ def handle_request(sim: Simulator, line: str) -> dict[str, Any]:
     try:
         request = json.loads(line)
         if not isinstance(request, dict):
-            raise ValueError("expected a JSON object")
+            raise TypeError("expected a JSON object")
         cmd = request.get("cmd")
         if cmd == "fault":
             sim.inject(str(request["spec"]))
@@ -46,6 +46,7 @@ def handle_request(sim: Simulator, line: str) -> dict[str, Any]:
 
 def serve(sim: Simulator, stream_in: TextIO, stream_out: TextIO) -> threading.Thread:
     """Answer requests from ``stream_in`` on a daemon thread until EOF; returns the thread."""
+
     def loop() -> None:
         for line in stream_in:
             if not line.strip():
@@ -57,6 +58,7 @@ def serve(sim: Simulator, stream_in: TextIO, stream_out: TextIO) -> threading.Th
             except (OSError, ValueError) as error:
                 log.warning("control reply lost: %s", error)
                 return
+
     thread = threading.Thread(target=loop, name="sitl-control", daemon=True)
     thread.start()
     return thread

@@ -27,7 +27,13 @@ FaultKind = Literal["steering", "current", "gps-noise", "link-drop", "reboot", "
 SonarMode = Literal["ok", "bad-checksum", "truncated", "garbage", "unused", "silence"]
 SONAR_MODES: tuple[SonarMode, ...] = ("ok", "bad-checksum", "truncated", "garbage", "unused", "silence")
 FAULT_KINDS: tuple[FaultKind, ...] = (
-    "steering", "current", "gps-noise", "link-drop", "reboot", "corrupt", "sonar",
+    "steering",
+    "current",
+    "gps-noise",
+    "link-drop",
+    "reboot",
+    "corrupt",
+    "sonar",
 )
 # A steering fault without an explicit dead band gets this one (deg/s of commanded turn rate), so that
 # "steering=2" alone shows both symptoms of a failing steering PID: wider turns and a sticky helm.
@@ -111,7 +117,9 @@ def parse_fault(text: str) -> Fault:
     if kind == "sonar":
         mode_text, _, frac_text = args.partition(",")
         if mode_text not in SONAR_MODES:
-            raise FaultSpecError(f"Unknown sonar mode {mode_text!r}; expected one of {', '.join(SONAR_MODES)}.")
+            raise FaultSpecError(
+                f"Unknown sonar mode {mode_text!r}; expected one of {', '.join(SONAR_MODES)}."
+            )
         fraction = _numbers(kind, frac_text, 1, 1)[0] if frac_text else 1.0
         if not 0.0 <= fraction <= 1.0:
             raise FaultSpecError(f"Expected a sonar fault fraction in [0, 1], got {fraction!r}.")

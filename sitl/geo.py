@@ -43,7 +43,9 @@ class LocalFrame:
     def to_lonlat(self, east: float, north: float) -> tuple[float, float]:
         """Return (lon, lat) in degrees of a point ``east``/``north`` metres from the origin."""
         lat = self.origin.lat + math.degrees(north / EARTH_RADIUS_M)
-        lon = self.origin.lon + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(self.origin.lat))))
+        lon = self.origin.lon + math.degrees(
+            east / (EARTH_RADIUS_M * math.cos(math.radians(self.origin.lat)))
+        )
         return lon, lat
 
 

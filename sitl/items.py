@@ -17,7 +17,7 @@ import os
 from dataclasses import dataclass, replace
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402  (MAVLINK20 must be set first)
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
@@ -35,15 +35,22 @@ RALLY_POINT = mavlink.MAV_CMD_NAV_RALLY_POINT
 
 SUPPORTED_COMMANDS: dict[int, frozenset[int]] = {
     MISSION: frozenset({NAV_WAYPOINT, NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED}),
-    FENCE: frozenset({
-        FENCE_RETURN_POINT, FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION,
-        FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION,
-    }),
+    FENCE: frozenset(
+        {
+            FENCE_RETURN_POINT,
+            FENCE_POLYGON_INCLUSION,
+            FENCE_POLYGON_EXCLUSION,
+            FENCE_CIRCLE_INCLUSION,
+            FENCE_CIRCLE_EXCLUSION,
+        }
+    ),
     RALLY: frozenset({RALLY_POINT}),
 }
 # Commands whose x/y are a position (validated and normalised as a location).
 LOCATION_COMMANDS = frozenset({NAV_WAYPOINT} | SUPPORTED_COMMANDS[FENCE] | SUPPORTED_COMMANDS[RALLY])
-RELATIVE_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
+RELATIVE_FRAMES = frozenset(
+    {mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
+)
 ABSOLUTE_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT})
 TERRAIN_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
 LOCATION_FRAMES = RELATIVE_FRAMES | ABSOLUTE_FRAMES | TERRAIN_FRAMES
@@ -71,29 +78,67 @@ class MissionItem:
     def from_message(cls, msg: mavlink.MAVLink_message) -> MissionItem:
         """Build from a MISSION_ITEM_INT, or a legacy MISSION_ITEM (degrees, converted to degE7)."""
         if msg.get_type() == "MISSION_ITEM":
-            x, y = int(round(msg.x * 1e7)), int(round(msg.y * 1e7))
+            x, y = round(msg.x * 1e7), round(msg.y * 1e7)
         else:
             x, y = int(msg.x), int(msg.y)
         return cls(
-            int(msg.seq), int(msg.frame), int(msg.command), int(msg.current), int(msg.autocontinue),
-            float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4),
-            x, y, float(msg.z), int(getattr(msg, "mission_type", MISSION)),
+            int(msg.seq),
+            int(msg.frame),
+            int(msg.command),
+            int(msg.current),
+            int(msg.autocontinue),
+            float(msg.param1),
+            float(msg.param2),
+            float(msg.param3),
+            float(msg.param4),
+            x,
+            y,
+            float(msg.z),
+            int(getattr(msg, "mission_type", MISSION)),
         )
 
-    def to_message(self, target_system: int, target_component: int) -> mavlink.MAVLink_mission_item_int_message:
+    def to_message(
+        self, target_system: int, target_component: int
+    ) -> mavlink.MAVLink_mission_item_int_message:
         """Return this item as a MISSION_ITEM_INT addressed to the given system and component."""
         return mavlink.MAVLink_mission_item_int_message(
-            target_system, target_component, self.seq, self.frame, self.command, self.current,
-            self.autocontinue, self.param1, self.param2, self.param3, self.param4,
-            self.x, self.y, self.z, self.mission_type,
+            target_system,
+            target_component,
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x,
+            self.y,
+            self.z,
+            self.mission_type,
         )
 
-    def to_float_message(self, target_system: int, target_component: int) -> mavlink.MAVLink_mission_item_message:
+    def to_float_message(
+        self, target_system: int, target_component: int
+    ) -> mavlink.MAVLink_mission_item_message:
         """Return this item as a legacy MISSION_ITEM (lat/lon in degrees)."""
         return mavlink.MAVLink_mission_item_message(
-            target_system, target_component, self.seq, self.frame, self.command, self.current,
-            self.autocontinue, self.param1, self.param2, self.param3, self.param4,
-            self.x / 1e7, self.y / 1e7, self.z, self.mission_type,
+            target_system,
+            target_component,
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x / 1e7,
+            self.y / 1e7,
+            self.z,
+            self.mission_type,
         )
 
 
@@ -113,12 +158,12 @@ def validate(item: MissionItem, mission_type: int) -> int:
             return mavlink.MAV_MISSION_INVALID_PARAM5_X
         if not -1_800_000_000 <= item.y <= 1_800_000_000:
             return mavlink.MAV_MISSION_INVALID_PARAM6_Y
-    if item.command in (FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION):
-        if not (math.isfinite(item.param1) and 3 <= item.param1 <= 255):
-            return mavlink.MAV_MISSION_INVALID_PARAM1
-    if item.command in (FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION):
-        if not (math.isfinite(item.param1) and item.param1 > 0):
-            return mavlink.MAV_MISSION_INVALID_PARAM1
+    polygon = item.command in (FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION)
+    if polygon and not (math.isfinite(item.param1) and 3 <= item.param1 <= 255):
+        return mavlink.MAV_MISSION_INVALID_PARAM1
+    circle = item.command in (FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION)
+    if circle and not (math.isfinite(item.param1) and item.param1 > 0):
+        return mavlink.MAV_MISSION_INVALID_PARAM1
     if item.command == DO_CHANGE_SPEED and not math.isfinite(item.param2):
         return mavlink.MAV_MISSION_INVALID_PARAM2
     return mavlink.MAV_MISSION_ACCEPTED
@@ -133,8 +178,10 @@ def as_stored(item: MissionItem) -> MissionItem:
     out = replace(item, current=0, autocontinue=1)
     if item.command in LOCATION_COMMANDS and item.mission_type == MISSION:
         frame = (
-            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT if item.frame in RELATIVE_FRAMES
-            else mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT if item.frame in TERRAIN_FRAMES
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+            if item.frame in RELATIVE_FRAMES
+            else mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT
+            if item.frame in TERRAIN_FRAMES
             else mavlink.MAV_FRAME_GLOBAL
         )
         out = replace(out, frame=frame, z=round(item.z * 100.0) / 100.0)
@@ -151,5 +198,6 @@ def as_stored(item: MissionItem) -> MissionItem:
 
 def home_item(lat_e7: int, lon_e7: int, alt_m: float) -> MissionItem:
     """Return the seq-0 HOME item ArduPilot reports (NAV_WAYPOINT, frame GLOBAL, absolute altitude)."""
-    return MissionItem(0, mavlink.MAV_FRAME_GLOBAL, NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0,
-                       lat_e7, lon_e7, alt_m, MISSION)
+    return MissionItem(
+        0, mavlink.MAV_FRAME_GLOBAL, NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0, lat_e7, lon_e7, alt_m, MISSION
+    )

@@ -122,9 +122,20 @@ class MissionProtocol:
         kind = msg.get_type()
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
         mission_type = int(getattr(msg, "mission_type", MISSION))
-        if kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL",
-                    "MISSION_WRITE_PARTIAL_LIST") and mission_type not in self.plans:
+        if (
+            kind
+            in (
+                "MISSION_COUNT",
+                "MISSION_ITEM_INT",
+                "MISSION_ITEM",
+                "MISSION_REQUEST_LIST",
+                "MISSION_REQUEST_INT",
+                "MISSION_REQUEST",
+                "MISSION_CLEAR_ALL",
+                "MISSION_WRITE_PARTIAL_LIST",
+            )
+            and mission_type not in self.plans
+        ):
             self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)
             return True
         if kind == "MISSION_COUNT":
@@ -134,8 +145,11 @@ class MissionProtocol:
         elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             self._on_item(peer, MissionItem.from_message(msg), now_wall)
         elif kind == "MISSION_REQUEST_LIST":
-            self._send(mavlink.MAVLink_mission_count_message(
-                peer[0], peer[1], self.count(mission_type), mission_type))
+            self._send(
+                mavlink.MAVLink_mission_count_message(
+                    peer[0], peer[1], self.count(mission_type), mission_type
+                )
+            )
         elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             self._on_request(peer, mission_type, int(msg.seq), legacy=kind == "MISSION_REQUEST")
         elif kind == "MISSION_CLEAR_ALL":
@@ -168,8 +182,12 @@ class MissionProtocol:
             self._clear(peer, mission_type)
             return
         if count > self.capacity[mission_type]:
-            log.info("%s upload of %d items refused: capacity %d", TYPE_NAMES[mission_type], count,
-                     self.capacity[mission_type])
+            log.info(
+                "%s upload of %d items refused: capacity %d",
+                TYPE_NAMES[mission_type],
+                count,
+                self.capacity[mission_type],
+            )
             self._ack(peer, mavlink.MAV_MISSION_NO_SPACE, mission_type)
             return
         if mission_type != FENCE:
@@ -179,8 +197,9 @@ class MissionProtocol:
         self._uploads[mission_type] = up
         self._request(up, now_wall)
 
-    def _on_partial(self, peer: tuple[int, int], mission_type: int, start: int, end: int,
-                    now_wall: float) -> None:
+    def _on_partial(
+        self, peer: tuple[int, int], mission_type: int, start: int, end: int, now_wall: float
+    ) -> None:
         plan = self.plans[mission_type]
         end = len(plan) - 1 if end == -1 else end
         if mission_type == FENCE or not 0 <= start <= end < len(plan):
@@ -193,8 +212,9 @@ class MissionProtocol:
     def _request(self, up: _Upload, now_wall: float) -> None:
         up.last_request_wall = now_wall
         self.requests_sent += 1
-        self._send(mavlink.MAVLink_mission_request_int_message(
-            up.peer[0], up.peer[1], up.next_seq, up.mission_type))
+        self._send(
+            mavlink.MAVLink_mission_request_int_message(up.peer[0], up.peer[1], up.next_seq, up.mission_type)
+        )
 
     def _on_item(self, peer: tuple[int, int], item: MissionItem, now_wall: float) -> None:
         up = self._uploads.get(item.mission_type)
@@ -206,8 +226,11 @@ class MissionProtocol:
         if item.seq > up.next_seq:
             self._request(up, now_wall)  # out of order: drop it and ask again for the one we need
             return
-        result = validate(item, up.mission_type) if not (up.mission_type == MISSION and item.seq == 0) \
+        result = (
+            validate(item, up.mission_type)
+            if not (up.mission_type == MISSION and item.seq == 0)
             else mavlink.MAV_MISSION_ACCEPTED
+        )
         if result != mavlink.MAV_MISSION_ACCEPTED:
             # ArduPilot NACKs the item but keeps the transfer alive; its timer will re-request the item.
             log.info("%s item %d rejected: result %d", TYPE_NAMES[up.mission_type], item.seq, result)

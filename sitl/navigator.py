@@ -99,7 +99,9 @@ class Navigator:
         self._speed_override = None
         if mode == AUTO:
             if self.complete or not self.started or self.current_seq >= self._count():
-                self.current_seq = 1 if self.complete or self.current_seq >= self._count() else self.current_seq
+                self.current_seq = (
+                    1 if self.complete or self.current_seq >= self._count() else self.current_seq
+                )
             self.complete = False
             self._start_from(self.current_seq, position, now_s)
         elif mode == GUIDED:
@@ -184,18 +186,28 @@ class Navigator:
     def _cruise(self, tuning: Tuning) -> float:
         return self._speed_override if self._speed_override is not None else tuning.cruise_mps
 
-    def _drive_to(self, position: Point, heading: float, speed: float, target: Point, origin: Point,
-                  tuning: Tuning, stop_at_target: bool) -> Demand:
+    def _drive_to(
+        self,
+        position: Point,
+        heading: float,
+        speed: float,
+        target: Point,
+        origin: Point,
+        tuning: Tuning,
+        stop_at_target: bool,
+    ) -> Demand:
         lookahead = max(tuning.wp_radius_m, 2.0 * tuning.limits.turn_radius_m, 1.0)
         aim = carrot(position, origin, target, lookahead)
         want = self._cruise(tuning)
         if stop_at_target:
-            want = min(want, stopping_speed(distance(position, target) - 0.5 * tuning.wp_radius_m,
-                                            tuning.accel_mps2))
+            want = min(
+                want, stopping_speed(distance(position, target) - 0.5 * tuning.wp_radius_m, tuning.accel_mps2)
+            )
         return Demand(want, pursuit_turn_rate(position, heading, aim, max(speed, 0.1), tuning.limits))
 
-    def _station_keep(self, position: Point, heading: float, speed: float, point: Point,
-                      tuning: Tuning) -> Demand:
+    def _station_keep(
+        self, position: Point, heading: float, speed: float, point: Point, tuning: Tuning
+    ) -> Demand:
         if distance(position, point) <= max(2.0, tuning.limits.turn_radius_m):
             return Demand(0.0, 0.0)
         return self._drive_to(position, heading, speed, point, position, tuning, stop_at_target=True)
@@ -216,7 +228,9 @@ class Navigator:
         # AUTO
         if self.complete or self._target is None:
             end = self._target_or_last()
-            return Demand(0.0, 0.0) if end is None else self._station_keep(position, heading, speed, end, tuning)
+            return (
+                Demand(0.0, 0.0) if end is None else self._station_keep(position, heading, speed, end, tuning)
+            )
         if self._holding_until is not None:
             if now_s >= self._holding_until:
                 self._advance(position, now_s)

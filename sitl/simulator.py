@@ -18,7 +18,7 @@ import select
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from .autopilot import Vehicle, VehicleConfig
 from .bathymetry import Bathymetry, DefaultBathymetry
@@ -97,7 +97,9 @@ class SimConfig:
         if not self.homes:
             raise ValueError("Expected at least one home position.")
         if len(self.homes) > self.boats:
-            raise ValueError(f"Got {len(self.homes)} homes for {self.boats} boats; give at most one per boat.")
+            raise ValueError(
+                f"Got {len(self.homes)} homes for {self.boats} boats; give at most one per boat."
+            )
         if not (1 <= self.sysid_base and self.sysid_base + self.boats - 1 <= 255):
             raise ValueError(f"Expected system ids within 1-255, got base {self.sysid_base}.")
         if self.mavlink.kind != "pty" and self.mavlink.port + self.boats - 1 > 65535:
@@ -161,19 +163,39 @@ class Simulator:
                 sysid = self.config.sysid_base + i
                 endpoint = self.config.mavlink.for_boat(i)
                 state = self.config.state_dir / f"boat{sysid}.json" if self.config.state_dir else None
-                vconf = VehicleConfig(sysid, self.config.home_of(i), self.config.turn_radius_m,
-                                      self.config.link_baud, self.config.mission_capacity,
-                                      self.config.fence_capacity, state_path=state)
+                vconf = VehicleConfig(
+                    sysid,
+                    self.config.home_of(i),
+                    self.config.turn_radius_m,
+                    self.config.link_baud,
+                    self.config.mission_capacity,
+                    self.config.fence_capacity,
+                    state_path=state,
+                )
                 transport = open_transport(endpoint)
-                vehicle = Vehicle(vconf, transport, now_sim, now_wall, self.clock.unix_time,
-                                  random.Random(self._rng.random()))
+                vehicle = Vehicle(
+                    vconf,
+                    transport,
+                    now_sim,
+                    now_wall,
+                    self.clock.unix_time,
+                    random.Random(self._rng.random()),
+                )
                 self.vehicles.append(vehicle)
                 sonar = None
                 if self.config.sonar:
-                    sonar = Sonar(self.config.bathymetry, self._bathy_position(vehicle), self.config.sonar_rate_hz,
-                                  self.config.sonar_draft_m, random.Random(self._rng.random()), now_sim)
+                    sonar = Sonar(
+                        self.config.bathymetry,
+                        self._bathy_position(vehicle),
+                        self.config.sonar_rate_hz,
+                        self.config.sonar_draft_m,
+                        random.Random(self._rng.random()),
+                        now_sim,
+                    )
                 self.sonars.append(sonar)
-                self.boats.append(BoatInfo(i + 1, sysid, transport.description, sonar.path if sonar else None))
+                self.boats.append(
+                    BoatInfo(i + 1, sysid, transport.description, sonar.path if sonar else None)
+                )
         except BaseException:
             self.close()
             raise
@@ -183,6 +205,7 @@ class Simulator:
         def position() -> tuple[float, float]:
             lon, lat = vehicle.position_lonlat()
             return self._origin.to_local(lon, lat)
+
         return position
 
     def start(self) -> None:
@@ -210,7 +233,7 @@ class Simulator:
                     sonar.close()
             self.vehicles, self.sonars = [], []
 
-    def __enter__(self) -> Simulator:
+    def __enter__(self) -> Self:
         self.start()
         return self
 
@@ -228,7 +251,7 @@ class Simulator:
             try:
                 self.tick()
                 self._wait()
-            except Exception:  # noqa: BLE001  (the loop must survive any one bad iteration)
+            except Exception:
                 self.loop_errors += 1
                 log.exception("simulation step failed; continuing")
                 self._stop.wait(0.05)
@@ -281,7 +304,9 @@ class Simulator:
         """
         parsed = parse_fault(fault) if isinstance(fault, str) else fault
         if parsed.boat is not None and parsed.boat > len(self.vehicles):
-            raise FaultSpecError(f"Fault for boat {parsed.boat}, but there are only {len(self.vehicles)} boats.")
+            raise FaultSpecError(
+                f"Fault for boat {parsed.boat}, but there are only {len(self.vehicles)} boats."
+            )
         with self.lock:
             self._schedule.add(parsed)
 
@@ -296,10 +321,22 @@ class Simulator:
             s = v.boat.state
             lon, lat = v.position_lonlat()
             return {
-                "boat": index, "sysid": v.config.sysid, "sim_time_s": v.sim_t, "lon": lon, "lat": lat,
-                "east_m": s.east_m, "north_m": s.north_m, "heading_deg": s.heading_rad * 57.29577951308232,
-                "speed_mps": s.speed_mps, "mode": MODE_NAMES.get(v.nav.mode, str(v.nav.mode)),
-                "armed": v.nav.armed, "mission_seq": v.nav.current_seq, "mission_count": v.mission.count(0),
-                "true_turn_radius_m": v.boat.true_turn_radius_m, "reboots": v.reboots,
-                "link_down": v.link.down, "bytes_sent": v.link.bytes_sent, "corrupted_bytes": v.link.corrupted_bytes,
+                "boat": index,
+                "sysid": v.config.sysid,
+                "sim_time_s": v.sim_t,
+                "lon": lon,
+                "lat": lat,
+                "east_m": s.east_m,
+                "north_m": s.north_m,
+                "heading_deg": s.heading_rad * 57.29577951308232,
+                "speed_mps": s.speed_mps,
+                "mode": MODE_NAMES.get(v.nav.mode, str(v.nav.mode)),
+                "armed": v.nav.armed,
+                "mission_seq": v.nav.current_seq,
+                "mission_count": v.mission.count(0),
+                "true_turn_radius_m": v.boat.true_turn_radius_m,
+                "reboots": v.reboots,
+                "link_down": v.link.down,
+                "bytes_sent": v.link.bytes_sent,
+                "corrupted_bytes": v.link.corrupted_bytes,
             }

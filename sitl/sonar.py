@@ -37,8 +37,15 @@ class Sonar:
         Current simulated time, seconds.
     """
 
-    def __init__(self, bathymetry: Bathymetry, position: Callable[[], Point], rate_hz: float, draft_m: float,
-                 rng: random.Random, now_s: float) -> None:
+    def __init__(
+        self,
+        bathymetry: Bathymetry,
+        position: Callable[[], Point],
+        rate_hz: float,
+        draft_m: float,
+        rng: random.Random,
+        now_s: float,
+    ) -> None:
         if not 0 < rate_hz <= MAX_RATE_HZ:
             raise ValueError(f"Expected sonar rate in (0, {MAX_RATE_HZ}] Hz, got {rate_hz!r}.")
         if draft_m < 0:
@@ -77,7 +84,9 @@ class Sonar:
                 out.append(f"{body}*{wrong:02X}\r\n".encode("ascii"))
             return out
         if self.mode == "truncated":
-            return [line[: self._rng.randrange(3, line.index("*"))].encode("ascii") + b"\r\n" for line in good]
+            return [
+                line[: self._rng.randrange(3, line.index("*"))].encode("ascii") + b"\r\n" for line in good
+            ]
         if self.mode == "garbage":
             return [bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(8, 64)))]
         return [nmea.mtw(14.0 + self._rng.random()).encode("ascii")]  # "unused": a sentence we do not read

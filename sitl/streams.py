@@ -76,8 +76,11 @@ class StreamScheduler:
 
     def request_data_stream(self, stream_id: int, rate_hz: float, start: bool, now_s: float) -> None:
         """Apply a REQUEST_DATA_STREAM (``MAV_DATA_STREAM_ALL`` = 0 covers every group)."""
-        groups = DATA_STREAMS.values() if stream_id == mavlink.MAV_DATA_STREAM_ALL \
+        groups = (
+            DATA_STREAMS.values()
+            if stream_id == mavlink.MAV_DATA_STREAM_ALL
             else [DATA_STREAMS.get(stream_id, ())]
+        )
         for group in groups:
             for msg_id in group:
                 if start and rate_hz > 0:

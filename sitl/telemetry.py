@@ -9,9 +9,12 @@ from .items import mavlink
 from .navigator import AUTO, GUIDED, MANUAL, RTL
 
 SENSORS = (
-    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_GPS
-    | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mavlink.MAV_SYS_STATUS_AHRS
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | mavlink.MAV_SYS_STATUS_AHRS
 )
 
 
@@ -47,19 +50,25 @@ def heartbeat(s: Snapshot) -> mavlink.MAVLink_message:
     if s.armed:
         base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     if s.mode in (AUTO, GUIDED, RTL):
-        base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED \
+        base |= (
+            mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+            | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
             | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        )
     elif s.mode == MANUAL:
         base |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     kind = mavlink.MAV_TYPE_SURFACE_BOAT if s.frame_class == 2 else mavlink.MAV_TYPE_GROUND_ROVER
     state = mavlink.MAV_STATE_ACTIVE if s.armed else mavlink.MAV_STATE_STANDBY
-    return mavlink.MAVLink_heartbeat_message(kind, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, s.mode, state, 3)
+    return mavlink.MAVLink_heartbeat_message(
+        kind, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, s.mode, state, 3
+    )
 
 
 def sys_status(s: Snapshot) -> mavlink.MAVLink_message:
     """SYS_STATUS with a full battery; ``errors_comm`` counts corrupt packets received."""
     return mavlink.MAVLink_sys_status_message(
-        SENSORS, SENSORS, SENSORS, 150, 12600, 150, 100, 0, min(s.comm_errors, 65535), 0, 0, 0, 0)
+        SENSORS, SENSORS, SENSORS, 150, 12600, 150, 100, 0, min(s.comm_errors, 65535), 0, 0, 0, 0
+    )
 
 
 def system_time(s: Snapshot) -> mavlink.MAVLink_message:
@@ -68,7 +77,7 @@ def system_time(s: Snapshot) -> mavlink.MAVLink_message:
 
 
 def _cog_cdeg(north: float, east: float) -> int:
-    return int(round(math.degrees(math.atan2(east, north)) % 360.0 * 100)) % 36000
+    return round(math.degrees(math.atan2(east, north)) % 360.0 * 100) % 36000
 
 
 def gps_raw_int(s: Snapshot) -> mavlink.MAVLink_message:
@@ -76,17 +85,38 @@ def gps_raw_int(s: Snapshot) -> mavlink.MAVLink_message:
     ground = math.hypot(s.ground_north_mps, s.ground_east_mps)
     hdop = max(0.8, s.gps_sigma_m)
     return mavlink.MAVLink_gps_raw_int_message(
-        s.unix_time_us, mavlink.GPS_FIX_TYPE_3D_FIX, s.gps_lat_e7, s.gps_lon_e7, 0,
-        int(hdop * 100), 120, int(round(ground * 100)), _cog_cdeg(s.ground_north_mps, s.ground_east_mps),
-        14, 0, int(max(0.3, s.gps_sigma_m) * 1000), 500, 100, 0, 0)
+        s.unix_time_us,
+        mavlink.GPS_FIX_TYPE_3D_FIX,
+        s.gps_lat_e7,
+        s.gps_lon_e7,
+        0,
+        int(hdop * 100),
+        120,
+        round(ground * 100),
+        _cog_cdeg(s.ground_north_mps, s.ground_east_mps),
+        14,
+        0,
+        int(max(0.3, s.gps_sigma_m) * 1000),
+        500,
+        100,
+        0,
+        0,
+    )
 
 
 def global_position_int(s: Snapshot) -> mavlink.MAVLink_message:
     """GLOBAL_POSITION_INT: the estimated position; vx north and vy east in cm/s; hdg in centidegrees."""
     return mavlink.MAVLink_global_position_int_message(
-        s.time_boot_ms, s.lat_e7, s.lon_e7, 0, 0,
-        int(round(s.ground_north_mps * 100)), int(round(s.ground_east_mps * 100)), 0,
-        int(round(math.degrees(s.heading_rad) % 360.0 * 100)) % 36000)
+        s.time_boot_ms,
+        s.lat_e7,
+        s.lon_e7,
+        0,
+        0,
+        round(s.ground_north_mps * 100),
+        round(s.ground_east_mps * 100),
+        0,
+        round(math.degrees(s.heading_rad) % 360.0 * 100) % 36000,
+    )
 
 
 def attitude(s: Snapshot) -> mavlink.MAVLink_message:
@@ -98,12 +128,13 @@ def attitude(s: Snapshot) -> mavlink.MAVLink_message:
 def vfr_hud(s: Snapshot) -> mavlink.MAVLink_message:
     """VFR_HUD: speed through the water as airspeed, ground speed, heading, throttle %."""
     ground = math.hypot(s.ground_north_mps, s.ground_east_mps)
-    throttle = int(round(100 * s.speed_mps / s.max_speed_mps))
-    heading = int(round(math.degrees(s.heading_rad))) % 360
+    throttle = round(100 * s.speed_mps / s.max_speed_mps)
+    heading = round(math.degrees(s.heading_rad)) % 360
     return mavlink.MAVLink_vfr_hud_message(s.speed_mps, ground, heading, throttle, 0.0, 0.0)
 
 
 def mission_current(s: Snapshot) -> mavlink.MAVLink_message:
     """MISSION_CURRENT: seq, total (excluding HOME), MISSION_STATE and whether AUTO is the mode."""
     return mavlink.MAVLink_mission_current_message(
-        s.mission_seq, s.mission_total, s.mission_state, 1 if s.mode == AUTO else 0)
+        s.mission_seq, s.mission_total, s.mission_state, 1 if s.mode == AUTO else 0
+    )

@@ -7,8 +7,8 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
-
 import sitl_gcs
+
 from sitl.geo import LonLat
 from sitl.link import parse_endpoint
 from sitl.simulator import SimConfig, Simulator
@@ -27,7 +27,7 @@ def client_device(sim: Simulator, boat: int = 1) -> str:
     """Return the pymavlink device string that reaches boat ``boat`` of ``sim``."""
     desc = sim.boats[boat - 1].mavlink
     if desc.startswith("udpin:"):
-        return "udpout:" + desc[len("udpin:"):]
+        return "udpout:" + desc[len("udpin:") :]
     return desc  # tcp:HOST:PORT and pty paths are what pymavlink takes
 
 

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
+from pymavlink import mavutil
 
 mavlink = mavutil.mavlink
 EARTH_RADIUS_M = 6378137.0
@@ -22,8 +22,9 @@ class GcsError(AssertionError):
 def connect(device: str, timeout_s: float = 10.0, baud: int = 57600) -> Any:
     """Open ``device`` (``udpout:...``, ``tcp:...`` or a pty path), wait for the autopilot heartbeat and
     set the target ids from it. Sends GCS heartbeats meanwhile so a udpin SITL learns our address."""
-    m = mavutil.mavlink_connection(device, baud=baud, source_system=255, source_component=190,
-                                   autoreconnect=False)
+    m = mavutil.mavlink_connection(
+        device, baud=baud, source_system=255, source_component=190, autoreconnect=False
+    )
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         m.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
@@ -47,22 +48,44 @@ def wait(m: Any, types: str | list[str], timeout_s: float, cond: Callable[[Any],
 
 def offset(lat: float, lon: float, east_m: float, north_m: float) -> tuple[float, float]:
     """Return (lat, lon) degrees ``east_m``/``north_m`` metres from ``lat``/``lon``."""
-    return (lat + math.degrees(north_m / EARTH_RADIUS_M),
-            lon + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(lat)))))
+    return (
+        lat + math.degrees(north_m / EARTH_RADIUS_M),
+        lon + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(lat)))),
+    )
 
 
 def to_local(lat0: float, lon0: float, lat: float, lon: float) -> tuple[float, float]:
     """Return (east, north) metres of ``lat``/``lon`` from ``lat0``/``lon0``."""
-    return (math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0)),
-            math.radians(lat - lat0) * EARTH_RADIUS_M)
+    return (
+        math.radians(lon - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0)),
+        math.radians(lat - lat0) * EARTH_RADIUS_M,
+    )
 
 
-def item(seq: int, lat: float, lon: float, command: int = mavlink.MAV_CMD_NAV_WAYPOINT,
-         frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, params: tuple[float, float, float, float] = (0, 0, 0, 0),
-         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> Any:
+def item(
+    seq: int,
+    lat: float,
+    lon: float,
+    command: int = mavlink.MAV_CMD_NAV_WAYPOINT,
+    frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    params: tuple[float, float, float, float] = (0, 0, 0, 0),
+    mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+) -> Any:
     """Return a MISSION_ITEM_INT (target ids filled in at upload)."""
     return mavlink.MAVLink_mission_item_int_message(
-        0, 0, seq, frame, command, 0, 1, *params, int(round(lat * 1e7)), int(round(lon * 1e7)), 0.0, mission_type)
+        0,
+        0,
+        seq,
+        frame,
+        command,
+        0,
+        1,
+        *params,
+        round(lat * 1e7),
+        round(lon * 1e7),
+        0.0,
+        mission_type,
+    )
 
 
 def mission(lat: float, lon: float, points_en: Iterable[tuple[float, float]]) -> list[Any]:
@@ -74,8 +97,13 @@ def mission(lat: float, lon: float, points_en: Iterable[tuple[float, float]]) ->
     return items
 
 
-def upload(m: Any, items: list[Any], mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-           skip_once: Iterable[int] = (), timeout_s: float = 10.0) -> tuple[int, dict[int, int]]:
+def upload(
+    m: Any,
+    items: list[Any],
+    mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+    skip_once: Iterable[int] = (),
+    timeout_s: float = 10.0,
+) -> tuple[int, dict[int, int]]:
     """Upload ``items``; return (final MISSION_ACK type, how often each seq was requested).
 
     The vehicle drives the transfer; for each seq in ``skip_once`` the first request is deliberately
@@ -86,8 +114,12 @@ def upload(m: Any, items: list[Any], mission_type: int = mavlink.MAV_MISSION_TYP
     m.mav.mission_count_send(m.target_system, m.target_component, len(items), mission_type)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        msg = wait(m, ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], 2.0,
-                   lambda x: getattr(x, "mission_type", 0) == mission_type)
+        msg = wait(
+            m,
+            ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
+            2.0,
+            lambda x: getattr(x, "mission_type", 0) == mission_type,
+        )
         if msg is None:
             raise GcsError(f"upload stalled; requests so far {requests}")
         if msg.get_type() == "MISSION_ACK":
@@ -97,7 +129,11 @@ def upload(m: Any, items: list[Any], mission_type: int = mavlink.MAV_MISSION_TYP
             skip.discard(msg.seq)
             continue
         it = items[msg.seq]
-        it.target_system, it.target_component, it.mission_type = m.target_system, m.target_component, mission_type
+        it.target_system, it.target_component, it.mission_type = (
+            m.target_system,
+            m.target_component,
+            mission_type,
+        )
         m.mav.send(it)
     raise GcsError("upload did not finish")
 
@@ -116,7 +152,9 @@ def download(m: Any, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> li
     for seq in range(count.count):
         for _ in range(5):
             m.mav.mission_request_int_send(m.target_system, m.target_component, seq, mission_type)
-            got = wait(m, "MISSION_ITEM_INT", 1.0, lambda x: x.seq == seq and x.mission_type == mission_type)
+            got = wait(
+                m, "MISSION_ITEM_INT", 1.0, lambda x, seq=seq: x.seq == seq and x.mission_type == mission_type
+            )
             if got is not None:
                 out.append(got)
                 break
@@ -150,8 +188,9 @@ def arm(m: Any, on: bool = True) -> int:
 def set_param(m: Any, name: str, value: float) -> float:
     """PARAM_SET and return the value the vehicle echoes."""
     for _ in range(3):
-        m.mav.param_set_send(m.target_system, m.target_component, name.encode(), value,
-                             mavlink.MAV_PARAM_TYPE_REAL32)
+        m.mav.param_set_send(
+            m.target_system, m.target_component, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32
+        )
         echo = wait(m, "PARAM_VALUE", 1.0, lambda x: x.param_id == name)
         if echo is not None:
             return float(echo.param_value)

@@ -11,9 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
-
 import sitl_gcs as g
 from conftest import free_port
+
 from sitl.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -56,16 +56,28 @@ def test_bad_input_exits_2_with_one_line(argv: list[str], capsys: pytest.Capture
 
 def test_bad_input_exit_code_in_a_subprocess() -> None:
     """The real console entry point exits 2 with a one-line message for a bad fault spec."""
-    proc = subprocess.run([sys.executable, "-m", "sitl.cli", "run", "--fault", "steering=abc"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    proc = subprocess.run(
+        [sys.executable, "-m", "sitl.cli", "run", "--fault", "steering=abc"],
+        cwd=ROOT,
+        capture_output=True,
+        check=False,
+        text=True,
+        timeout=30,
+    )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "steering" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def _start(args: list[str]) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "sitl.cli", "run", *args], cwd=ROOT, text=True,
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return subprocess.Popen(
+        [sys.executable, "-m", "sitl.cli", "run", *args],
+        cwd=ROOT,
+        text=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
 
 
 @pytest.mark.hil
@@ -73,9 +85,27 @@ def test_fleet_subprocess_control_and_sigterm() -> None:
     """``sitl run --boats 3`` prints one line per boat; each boat answers on its own port with its own
     sysid and home; the stdin control channel injects a fault and reports state; SIGTERM exits 0."""
     port = free_port()
-    proc = _start(["--boats", "3", "--home", "10.0,59.0", "--home", "10.01,59.0", "--turn-radius", "5",
-                   "--speedup", "20", "--mavlink", f"udpin:127.0.0.1:{port}", "--sonar-pty",
-                   "--control", "stdin", "--fault", "2:current=0.4,180"])
+    proc = _start(
+        [
+            "--boats",
+            "3",
+            "--home",
+            "10.0,59.0",
+            "--home",
+            "10.01,59.0",
+            "--turn-radius",
+            "5",
+            "--speedup",
+            "20",
+            "--mavlink",
+            f"udpin:127.0.0.1:{port}",
+            "--sonar-pty",
+            "--control",
+            "stdin",
+            "--fault",
+            "2:current=0.4,180",
+        ]
+    )
     try:
         lines = [proc.stdout.readline().strip() for _ in range(3)]
         fields = [dict(kv.split("=", 1) for kv in line.split()) for line in lines]
@@ -88,7 +118,9 @@ def test_fleet_subprocess_control_and_sigterm() -> None:
             pos = g.wait(m, "GLOBAL_POSITION_INT", 2.0)
             assert pos.lon / 1e7 == pytest.approx([10.0, 10.01, 10.01][i], abs=2e-4)
             if i == 2:  # extra boat: 10 m east of the last --home
-                assert g.to_local(59.0, 10.01, pos.lat / 1e7, pos.lon / 1e7)[0] == pytest.approx(10.0, abs=0.5)
+                assert g.to_local(59.0, 10.01, pos.lat / 1e7, pos.lon / 1e7)[0] == pytest.approx(
+                    10.0, abs=0.5
+                )
             m.close()
         proc.stdin.write(json.dumps({"cmd": "fault", "spec": "1:steering=2"}) + "\n")
         proc.stdin.flush()
@@ -143,7 +175,13 @@ def test_port_in_use_is_a_clear_error() -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as holder:
         holder.bind(("127.0.0.1", 0))
         port = holder.getsockname()[1]
-        proc = subprocess.run([sys.executable, "-m", "sitl.cli", "run", "--mavlink", f"udpin:127.0.0.1:{port}"],
-                              cwd=ROOT, capture_output=True, text=True, timeout=30)
+        proc = subprocess.run(
+            [sys.executable, "-m", "sitl.cli", "run", "--mavlink", f"udpin:127.0.0.1:{port}"],
+            cwd=ROOT,
+            capture_output=True,
+            check=False,
+            text=True,
+            timeout=30,
+        )
     assert proc.returncode == 1
     assert proc.stderr.startswith("LinkError:") and proc.stderr.count("\n") == 1

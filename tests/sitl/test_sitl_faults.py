@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import statistics
 import time
 
 import pytest
-
 import sitl_gcs as g
 from conftest import HOME, client_device
+
 from sitl.faults import parse_fault
 
 mavlink = g.mavlink
@@ -85,8 +84,10 @@ def test_gps_noise(gcs) -> None:
     sim.inject("gps-noise=1.5")
     g.wait(m, "GPS_RAW_INT", 1.0)
     assert 1.1 <= _gps_std(m, 120) <= 1.9
-    est = [g.to_local(LAT, LON, x.lat / 1e7, x.lon / 1e7)
-           for x in [g.wait(m, "GLOBAL_POSITION_INT", 1.0) for _ in range(120)]]
+    est = [
+        g.to_local(LAT, LON, x.lat / 1e7, x.lon / 1e7)
+        for x in [g.wait(m, "GLOBAL_POSITION_INT", 1.0) for _ in range(120)]
+    ]
     assert 0.1 < statistics.pstdev([e for e, _ in est]) < 1.0
 
 
@@ -96,8 +97,9 @@ def test_link_drop_silences_both_ways(gcs) -> None:
     before = g.wait(m, "GLOBAL_POSITION_INT", 2.0)
     sim.inject("link-drop=10")
     time.sleep(0.05)
-    m.mav.command_long_send(m.target_system, m.target_component, mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
-                            0, 1, 0, 0, 0, 0, 0, 0)
+    m.mav.command_long_send(
+        m.target_system, m.target_component, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0
+    )
     msgs = []
     deadline = time.monotonic() + 2.0
     while time.monotonic() < deadline:
@@ -142,7 +144,9 @@ def test_state_dir_survives_a_power_cycle(make_sim, tmp_path) -> None:
     m = g.connect(client_device(again))
     assert len(g.download(m)) == len(SQUARE) + 1
     m.mav.param_request_read_send(m.target_system, m.target_component, b"WP_RADIUS", -1)
-    assert g.wait(m, "PARAM_VALUE", 1.0, lambda x: x.param_id == "WP_RADIUS").param_value == pytest.approx(3.5)
+    assert g.wait(m, "PARAM_VALUE", 1.0, lambda x: x.param_id == "WP_RADIUS").param_value == pytest.approx(
+        3.5
+    )
     m.close()
 
 

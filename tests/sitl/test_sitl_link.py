@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 import pytest
-
 import sitl_gcs as g
 from conftest import HOME, client_device
 

@@ -6,14 +6,13 @@ from __future__ import annotations
 import time
 
 import pytest
-
 import sitl_gcs as g
 from conftest import HOME
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
-from mavsdk.plugins.action import Action  # noqa: E402
-from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
+from mavsdk import ComponentType, Configuration, Mavsdk
+from mavsdk.plugins.action import Action
+from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
 
 pytestmark = pytest.mark.hil
 POINTS = [(40.0, 0.0), (40.0, 40.0), (0.0, 40.0)]
@@ -21,9 +20,21 @@ POINTS = [(40.0, 0.0), (40.0, 40.0), (0.0, 40.0)]
 
 def raw_item(seq: int, lat: float, lon: float, frame: int, current: int) -> MissionItem:
     """A MissionRaw item for NAV_WAYPOINT (16) at lat/lon degrees."""
-    return MissionItem(seq=seq, frame=frame, command=16, current=current, autocontinue=1, param1=0.0,
-                       param2=0.0, param3=0.0, param4=0.0, x=int(round(lat * 1e7)), y=int(round(lon * 1e7)),
-                       z=0.0, mission_type=0)
+    return MissionItem(
+        seq=seq,
+        frame=frame,
+        command=16,
+        current=current,
+        autocontinue=1,
+        param1=0.0,
+        param2=0.0,
+        param3=0.0,
+        param4=0.0,
+        x=round(lat * 1e7),
+        y=round(lon * 1e7),
+        z=0.0,
+        mission_type=0,
+    )
 
 
 def test_mavsdk_mission_raw_upload_download_start(make_sim) -> None:
@@ -43,8 +54,9 @@ def test_mavsdk_mission_raw_upload_download_start(make_sim) -> None:
         mission.upload_mission(items)
         assert sim.vehicle(1).mission.count(0) == len(items)
         back = mission.download_mission()
-        assert [(b.seq, b.command, b.frame, b.x, b.y) for b in back[1:]] == \
-            [(i.seq, i.command, i.frame, i.x, i.y) for i in items[1:]]
+        assert [(b.seq, b.command, b.frame, b.x, b.y) for b in back[1:]] == [
+            (i.seq, i.command, i.frame, i.x, i.y) for i in items[1:]
+        ]
         Action(system).arm()
         mission.start_mission()
         deadline = time.monotonic() + 15

@@ -6,7 +6,6 @@ import math
 import time
 
 import pytest
-
 import sitl_gcs as g
 from conftest import HOME
 
@@ -14,11 +13,26 @@ mavlink = g.mavlink
 pytestmark = pytest.mark.hil
 LAT, LON = HOME.lat, HOME.lon
 SQUARE = [(40.0, 0.0), (40.0, 40.0), (0.0, 40.0), (0.0, 0.0)]
-FIELDS = ("seq", "frame", "command", "current", "autocontinue", "param1", "param2", "param3", "param4",
-          "x", "y", "z", "mission_type")
+FIELDS = (
+    "seq",
+    "frame",
+    "command",
+    "current",
+    "autocontinue",
+    "param1",
+    "param2",
+    "param3",
+    "param4",
+    "x",
+    "y",
+    "z",
+    "mission_type",
+)
 
 
-def run_mission(m, n_items: int, timeout_s: float = 15.0) -> tuple[list[int], list[tuple[float, float]], list]:
+def run_mission(
+    m, n_items: int, timeout_s: float = 15.0
+) -> tuple[list[int], list[tuple[float, float]], list]:
     """Collect MISSION_ITEM_REACHED seqs, the GLOBAL_POSITION_INT track and MISSION_CURRENT until the
     last item is reached."""
     reached, track, current = [], [], []
@@ -49,7 +63,7 @@ def test_upload_download_and_auto_run(gcs, kind: str) -> None:
     assert len(back) == len(items)
     for sent, got in zip(items[1:], back[1:]):
         assert [getattr(got, f) for f in FIELDS] == [getattr(sent, f) for f in FIELDS]
-    assert (back[0].x, back[0].y) == (int(round(LAT * 1e7)), int(round(LON * 1e7)))  # HOME from the vehicle
+    assert (back[0].x, back[0].y) == (round(LAT * 1e7), round(LON * 1e7))  # HOME from the vehicle
 
     assert g.arm(m) == mavlink.MAV_RESULT_ACCEPTED
     assert g.set_mode(m, 10) == mavlink.MAV_RESULT_ACCEPTED
@@ -80,7 +94,7 @@ def test_lost_item_is_rerequested(gcs) -> None:
 
 def test_upload_cancelled_after_retries(gcs) -> None:
     """A client that stops answering gets 1 + 5 requests for the item, then OPERATION_CANCELLED."""
-    sim, m = gcs()
+    _sim, m = gcs()
     m.mav.mission_count_send(m.target_system, m.target_component, 3, 0)
     seen = []
     ack = None
@@ -97,7 +111,7 @@ def test_upload_cancelled_after_retries(gcs) -> None:
 
 def test_no_space_above_capacity(gcs) -> None:
     """Default capacity is 700 items: a MISSION_COUNT of 701 gets MAV_MISSION_NO_SPACE at once."""
-    sim, m = gcs()
+    _sim, m = gcs()
     m.mav.mission_count_send(m.target_system, m.target_component, 701, 0)
     ack = g.wait(m, ["MISSION_ACK", "MISSION_REQUEST_INT"], 2.0)
     assert ack.get_type() == "MISSION_ACK" and ack.type == mavlink.MAV_MISSION_NO_SPACE
@@ -108,7 +122,7 @@ def test_no_space_above_capacity(gcs) -> None:
 
 def test_configured_capacity_is_exact(gcs) -> None:
     """With --mission-capacity 12, 12 items upload and 13 are refused; the stored plan is untouched."""
-    sim, m = gcs(mission_capacity=12)
+    _sim, m = gcs(mission_capacity=12)
     items = g.mission(LAT, LON, [(5.0 * i, 0.0) for i in range(1, 12)])
     assert g.upload(m, items)[0] == mavlink.MAV_MISSION_ACCEPTED
     bigger = g.mission(LAT, LON, [(5.0 * i, 0.0) for i in range(1, 13)])
@@ -119,19 +133,19 @@ def test_configured_capacity_is_exact(gcs) -> None:
 @pytest.mark.parametrize(
     ("bad", "expected"),
     [
-        (dict(command=mavlink.MAV_CMD_NAV_LAND), mavlink.MAV_MISSION_UNSUPPORTED),
-        (dict(frame=mavlink.MAV_FRAME_LOCAL_NED), mavlink.MAV_MISSION_UNSUPPORTED_FRAME),
-        (dict(command=mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION), mavlink.MAV_MISSION_UNSUPPORTED),
+        ({"command": mavlink.MAV_CMD_NAV_LAND}, mavlink.MAV_MISSION_UNSUPPORTED),
+        ({"frame": mavlink.MAV_FRAME_LOCAL_NED}, mavlink.MAV_MISSION_UNSUPPORTED_FRAME),
+        ({"command": mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION}, mavlink.MAV_MISSION_UNSUPPORTED),
     ],
 )
 def test_unsupported_items_rejected(gcs, bad: dict, expected: int) -> None:
     """An unsupported command or frame is NACKed with its MAV_MISSION_* reason (ArduPilot keeps the
     transfer open and asks for the item again)."""
-    sim, m = gcs()
+    _sim, m = gcs()
     items = g.mission(LAT, LON, SQUARE)
     la, lo = g.offset(LAT, LON, 10, 10)
     items[2] = g.item(2, la, lo, **bad)
-    result, requests = g.upload(m, items)
+    result, _requests = g.upload(m, items)
     assert result == expected
     again = g.wait(m, "MISSION_REQUEST_INT", 1.0)
     assert again is not None and again.seq == 2
@@ -139,7 +153,7 @@ def test_unsupported_items_rejected(gcs, bad: dict, expected: int) -> None:
 
 def test_clear_denied_in_auto_and_allowed_after_disarm(gcs) -> None:
     """MISSION_CLEAR_ALL is DENIED while armed in AUTO, ACCEPTED in HOLD disarmed (leaving only HOME)."""
-    sim, m = gcs()
+    _sim, m = gcs()
     assert g.upload(m, g.mission(LAT, LON, SQUARE))[0] == mavlink.MAV_MISSION_ACCEPTED
     g.arm(m)
     assert g.set_mode(m, 10) == mavlink.MAV_RESULT_ACCEPTED
@@ -155,25 +169,43 @@ def test_clear_denied_in_auto_and_allowed_after_disarm(gcs) -> None:
 
 def test_fence_polygon_is_separate_from_mission(gcs) -> None:
     """A FENCE polygon uploads and downloads on its own; the MISSION plan is left intact."""
-    sim, m = gcs()
+    _sim, m = gcs()
     assert g.upload(m, g.mission(LAT, LON, SQUARE))[0] == mavlink.MAV_MISSION_ACCEPTED
     corners = [g.offset(LAT, LON, e, n) for e, n in [(-50, -50), (50, -50), (50, 50), (-50, 50)]]
-    fence = [g.item(i, la, lo, command=mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                    frame=mavlink.MAV_FRAME_GLOBAL_INT, params=(4, 0, 0, 0),
-                    mission_type=mavlink.MAV_MISSION_TYPE_FENCE) for i, (la, lo) in enumerate(corners)]
+    fence = [
+        g.item(
+            i,
+            la,
+            lo,
+            command=mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            frame=mavlink.MAV_FRAME_GLOBAL_INT,
+            params=(4, 0, 0, 0),
+            mission_type=mavlink.MAV_MISSION_TYPE_FENCE,
+        )
+        for i, (la, lo) in enumerate(corners)
+    ]
     assert g.upload(m, fence, mavlink.MAV_MISSION_TYPE_FENCE)[0] == mavlink.MAV_MISSION_ACCEPTED
     got = g.download(m, mavlink.MAV_MISSION_TYPE_FENCE)
     assert [(f.x, f.y, f.param1, f.command) for f in got] == [(f.x, f.y, 4.0, 5001) for f in fence]
     assert len(g.download(m)) == 5
-    bad = [g.item(0, LAT, LON, command=5001, frame=mavlink.MAV_FRAME_GLOBAL_INT, params=(2, 0, 0, 0),
-                  mission_type=mavlink.MAV_MISSION_TYPE_FENCE)]
+    bad = [
+        g.item(
+            0,
+            LAT,
+            LON,
+            command=5001,
+            frame=mavlink.MAV_FRAME_GLOBAL_INT,
+            params=(2, 0, 0, 0),
+            mission_type=mavlink.MAV_MISSION_TYPE_FENCE,
+        )
+    ]
     assert g.upload(m, bad, mavlink.MAV_MISSION_TYPE_FENCE)[0] == mavlink.MAV_MISSION_INVALID_PARAM1
 
 
 def test_set_current_and_mission_start(gcs) -> None:
     """DO_SET_MISSION_CURRENT and MISSION_SET_CURRENT move MISSION_CURRENT; out of range is DENIED;
     MISSION_START from item 3 runs only items 3 and 4."""
-    sim, m = gcs()
+    _sim, m = gcs()
     assert g.upload(m, g.mission(LAT, LON, SQUARE))[0] == mavlink.MAV_MISSION_ACCEPTED
     assert g.command(m, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 2) == mavlink.MAV_RESULT_ACCEPTED
     assert g.wait(m, "MISSION_CURRENT", 2.0, lambda x: x.seq == 2) is not None
@@ -191,9 +223,19 @@ def test_do_change_speed_and_rtl_items(gcs) -> None:
     item brings it back home."""
     sim, m = gcs()
     items = g.mission(LAT, LON, [(60.0, 0.0)])
-    items.append(g.item(2, 0, 0, command=mavlink.MAV_CMD_DO_CHANGE_SPEED, frame=mavlink.MAV_FRAME_MISSION,
-                        params=(1, 1.0, -1, 0)))
-    items.append(g.item(3, 0, 0, command=mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=mavlink.MAV_FRAME_MISSION))
+    items.append(
+        g.item(
+            2,
+            0,
+            0,
+            command=mavlink.MAV_CMD_DO_CHANGE_SPEED,
+            frame=mavlink.MAV_FRAME_MISSION,
+            params=(1, 1.0, -1, 0),
+        )
+    )
+    items.append(
+        g.item(3, 0, 0, command=mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=mavlink.MAV_FRAME_MISSION)
+    )
     assert g.upload(m, items)[0] == mavlink.MAV_MISSION_ACCEPTED
     g.arm(m)
     g.set_mode(m, 10)
@@ -220,9 +262,24 @@ def test_guided_target_and_hold(gcs) -> None:
     g.arm(m)
     assert g.set_mode(m, 15) == mavlink.MAV_RESULT_ACCEPTED
     la, lo = g.offset(LAT, LON, -30.0, 30.0)
-    m.mav.set_position_target_global_int_send(0, m.target_system, m.target_component,
-                                              mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000,
-                                              int(la * 1e7), int(lo * 1e7), 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    m.mav.set_position_target_global_int_send(
+        0,
+        m.target_system,
+        m.target_component,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        0b110111111000,
+        int(la * 1e7),
+        int(lo * 1e7),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
         s = sim.state(1)
@@ -231,9 +288,24 @@ def test_guided_target_and_hold(gcs) -> None:
         time.sleep(0.05)
     else:
         pytest.fail(f"GUIDED never reached the target: {sim.state(1)}")
-    m.mav.set_position_target_global_int_send(0, m.target_system, m.target_component,
-                                              mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000,
-                                              int(LAT * 1e7), int(LON * 1e7), 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    m.mav.set_position_target_global_int_send(
+        0,
+        m.target_system,
+        m.target_component,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        0b110111111000,
+        int(LAT * 1e7),
+        int(LON * 1e7),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     time.sleep(0.5)
     assert sim.state(1)["speed_mps"] > 1.0
     assert g.set_mode(m, 4) == mavlink.MAV_RESULT_ACCEPTED

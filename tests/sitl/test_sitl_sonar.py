@@ -7,9 +7,9 @@ import time
 import pynmea2
 import pytest
 import serial
-
 import sitl_gcs as g
 from conftest import HOME
+
 from sitl.bathymetry import DefaultBathymetry
 from sitl.geo import LocalFrame, LonLat
 
@@ -42,8 +42,24 @@ def test_depth_sentences_match_the_bathymetry(make_sim) -> None:
     g.arm(m)
     g.set_mode(m, 15)
     la, lo = g.offset(HOME.lat, HOME.lon, 200.0, -50.0)
-    m.mav.set_position_target_global_int_send(0, m.target_system, m.target_component, 6, 0b110111111000,
-                                              int(la * 1e7), int(lo * 1e7), 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    m.mav.set_position_target_global_int_send(
+        0,
+        m.target_system,
+        m.target_component,
+        6,
+        0b110111111000,
+        int(la * 1e7),
+        int(lo * 1e7),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     checked = 0
     depths = set()
     with serial.Serial(sim.boats[0].sonar, 4800, timeout=0.5) as port:

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sitl import nmea
+from sitl import nmea, persist
 from sitl.bathymetry import DefaultBathymetry, GridBathymetry, parse_bathymetry
 from sitl.boat import Boat, BoatState, Hull, Steering
 from sitl.clock import SimClock
@@ -22,7 +22,6 @@ from sitl.guidance import ControlLimits, reached
 from sitl.items import MissionItem, as_stored, mavlink, validate
 from sitl.link import Endpoint, Link, parse_endpoint
 from sitl.params import ParamStore, rover_param_specs
-from sitl import persist
 from sitl.streams import StreamScheduler
 
 
@@ -47,9 +46,27 @@ def test_parse_fault(text: str, expected: Fault) -> None:
     assert parse_fault(text) == expected
 
 
-@pytest.mark.parametrize("text", ["", "warp=1", "steering", "steering=0.9", "steering=x", "current=1",
-                                  "current=-1,0", "corrupt=2", "reboot=1", "sonar=noisy", "sonar=ok,2",
-                                  "gps-noise=-1", "link-drop=5@-1", "0:reboot", "x:reboot", "gps-noise=nan"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "warp=1",
+        "steering",
+        "steering=0.9",
+        "steering=x",
+        "current=1",
+        "current=-1,0",
+        "corrupt=2",
+        "reboot=1",
+        "sonar=noisy",
+        "sonar=ok,2",
+        "gps-noise=-1",
+        "link-drop=5@-1",
+        "0:reboot",
+        "x:reboot",
+        "gps-noise=nan",
+    ],
+)
 def test_parse_fault_rejects(text: str) -> None:
     """Malformed fault strings raise FaultSpecError (a ValueError) naming the problem."""
     with pytest.raises(FaultSpecError):
@@ -66,8 +83,11 @@ def test_fault_schedule_releases_in_time_order() -> None:
 
 @pytest.mark.parametrize(
     ("text", "expected"),
-    [("udpin:127.0.0.1:14550", Endpoint("udpin", "127.0.0.1", 14550)),
-     ("tcp:127.0.0.1:5760", Endpoint("tcp", "127.0.0.1", 5760)), ("pty", Endpoint("pty"))],
+    [
+        ("udpin:127.0.0.1:14550", Endpoint("udpin", "127.0.0.1", 14550)),
+        ("tcp:127.0.0.1:5760", Endpoint("tcp", "127.0.0.1", 5760)),
+        ("pty", Endpoint("pty")),
+    ],
 )
 def test_parse_endpoint(text: str, expected: Endpoint) -> None:
     """The three endpoint forms parse; ports increment per boat, ptys do not."""
@@ -76,8 +96,17 @@ def test_parse_endpoint(text: str, expected: Endpoint) -> None:
     assert ep.for_boat(2).port == (expected.port + 2 if expected.kind != "pty" else 0)
 
 
-@pytest.mark.parametrize("text", ["udp:127.0.0.1:1", "udpin:localhost:1", "tcp:127.0.0.1:0",
-                                  "udpin:224.0.0.1:14550", "udpin:255.255.255.255:1", "serial"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "udp:127.0.0.1:1",
+        "udpin:localhost:1",
+        "tcp:127.0.0.1:0",
+        "udpin:224.0.0.1:14550",
+        "udpin:255.255.255.255:1",
+        "serial",
+    ],
+)
 def test_parse_endpoint_rejects(text: str) -> None:
     """Unknown schemes, names, bad ports and broadcast/multicast addresses are refused."""
     with pytest.raises(EndpointError):
@@ -121,7 +150,12 @@ def test_bathymetry_specs(tmp_path) -> None:
     """const:D and an .npz grid (bilinear, clamped) are accepted; anything else is a BathymetryError."""
     assert parse_bathymetry("const:4").depth(1e6, -1e6) == 4.0
     path = tmp_path / "lake.npz"
-    np.savez(path, east=np.array([0.0, 10.0]), north=np.array([0.0, 10.0]), depth=np.array([[2.0, 4.0], [6.0, 8.0]]))
+    np.savez(
+        path,
+        east=np.array([0.0, 10.0]),
+        north=np.array([0.0, 10.0]),
+        depth=np.array([[2.0, 4.0], [6.0, 8.0]]),
+    )
     grid = parse_bathymetry(str(path))
     assert isinstance(grid, GridBathymetry)
     assert grid.depth(5.0, 5.0) == pytest.approx(5.0) and grid.depth(-5.0, 100.0) == pytest.approx(6.0)
@@ -131,8 +165,21 @@ def test_bathymetry_specs(tmp_path) -> None:
 
 
 def _wp(**kw: object) -> MissionItem:
-    base = dict(seq=1, frame=6, command=16, current=1, autocontinue=0, param1=2.7, param2=3.0, param3=1.0,
-                param4=float("nan"), x=590000000, y=100000000, z=1.234, mission_type=0)
+    base = {
+        "seq": 1,
+        "frame": 6,
+        "command": 16,
+        "current": 1,
+        "autocontinue": 0,
+        "param1": 2.7,
+        "param2": 3.0,
+        "param3": 1.0,
+        "param4": float("nan"),
+        "x": 590000000,
+        "y": 100000000,
+        "z": 1.234,
+        "mission_type": 0,
+    }
     base.update(kw)
     return MissionItem(**base)  # type: ignore[arg-type]
 
@@ -184,10 +231,16 @@ def test_control_limits() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(radius=st.floats(1.0, 20.0), factor=st.floats(1.0, 3.0), rate=st.floats(-5.0, 5.0),
-       speed=st.floats(0.2, 5.0), dt=st.sampled_from([0.01, 0.05, 0.2]))
-def test_hull_never_turns_tighter_than_its_radius(radius: float, factor: float, rate: float, speed: float,
-                                                  dt: float) -> None:
+@given(
+    radius=st.floats(1.0, 20.0),
+    factor=st.floats(1.0, 3.0),
+    rate=st.floats(-5.0, 5.0),
+    speed=st.floats(0.2, 5.0),
+    dt=st.sampled_from([0.01, 0.05, 0.2]),
+)
+def test_hull_never_turns_tighter_than_its_radius(
+    radius: float, factor: float, rate: float, speed: float, dt: float
+) -> None:
     """Whatever turn rate is demanded, the arc flown has radius >= turn_radius x steering factor."""
     boat = Boat(Hull(radius, 6.0), BoatState(speed_mps=speed))
     boat.steering.factor = factor
@@ -235,7 +288,7 @@ def test_stream_scheduler() -> None:
     assert s.interval_s(gpi) == pytest.approx(0.1)
     s.request_data_stream(mavlink.MAV_DATA_STREAM_ALL, 0, False, 0.0)
     assert math.isinf(s.interval_s(gpi)) and s.interval_s(mavlink.MAVLINK_MSG_ID_HEARTBEAT) == 1.0
-    due = [len([m for m in s.due(t / 10) if m == 0]) for t in range(0, 31)]
+    due = [len([m for m in s.due(t / 10) if m == 0]) for t in range(31)]
     assert sum(due) == 4  # heartbeats at 0, 1, 2, 3 s
 
 

@@ -6,7 +6,6 @@ import math
 import time
 
 import pytest
-
 import sitl_gcs as g
 from conftest import HOME
 
@@ -27,10 +26,13 @@ def collect(m, types, wall_s: float) -> list:
 
 def test_heartbeat_identifies_an_ardupilot_boat(gcs) -> None:
     """HEARTBEAT: SURFACE_BOAT, ARDUPILOTMEGA, custom mode MANUAL 0 at boot, the armed flag after arming."""
-    sim, m = gcs()
+    _sim, m = gcs()
     hb = g.wait(m, "HEARTBEAT", 2.0, lambda x: x.get_srcSystem() == 1)
-    assert (hb.type, hb.autopilot, hb.custom_mode) == (mavlink.MAV_TYPE_SURFACE_BOAT,
-                                                       mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0)
+    assert (hb.type, hb.autopilot, hb.custom_mode) == (
+        mavlink.MAV_TYPE_SURFACE_BOAT,
+        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+        0,
+    )
     assert hb.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     assert m.mode_mapping()["GUIDED"] == 15
@@ -45,7 +47,7 @@ def test_heartbeat_identifies_an_ardupilot_boat(gcs) -> None:
 def test_sim_clock_in_time_boot_and_gps_time(gcs) -> None:
     """time_boot_ms and GPS time advance ``speedup`` (40) times faster than the wall clock; the
     heartbeat comes at 1 Hz of simulated time."""
-    sim, m = gcs()
+    _sim, m = gcs()
     first = g.wait(m, "GPS_RAW_INT", 2.0)
     t0 = time.monotonic()
     msgs = collect(m, ["GPS_RAW_INT", "HEARTBEAT", "GLOBAL_POSITION_INT"], 1.0)
@@ -64,10 +66,12 @@ def test_sim_clock_in_time_boot_and_gps_time(gcs) -> None:
 def test_set_message_interval_and_request_data_stream(gcs) -> None:
     """SET_MESSAGE_INTERVAL changes one rate (10 Hz sim), REQUEST_DATA_STREAM stop silences a group,
     GET_MESSAGE_INTERVAL reports it, REQUEST_MESSAGE sends one on demand."""
-    sim, m = gcs()
+    _sim, m = gcs()
     assert g.command(m, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, 100_000) == 0
     att = collect(m, ["ATTITUDE", "HEARTBEAT"], 1.0)
-    ratio = sum(x.get_type() == "ATTITUDE" for x in att) / max(1, sum(x.get_type() == "HEARTBEAT" for x in att))
+    ratio = sum(x.get_type() == "ATTITUDE" for x in att) / max(
+        1, sum(x.get_type() == "HEARTBEAT" for x in att)
+    )
     assert ratio == pytest.approx(10.0, rel=0.25)
     m.mav.request_data_stream_send(m.target_system, m.target_component, mavlink.MAV_DATA_STREAM_EXTRA2, 0, 0)
     time.sleep(0.2)
@@ -83,16 +87,29 @@ def test_set_message_interval_and_request_data_stream(gcs) -> None:
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     assert g.command(m, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_HOME_POSITION) == 0
     home = g.wait(m, "HOME_POSITION", 1.0)
-    assert (home.latitude, home.longitude) == (int(round(LAT * 1e7)), int(round(LON * 1e7)))
+    assert (home.latitude, home.longitude) == (round(LAT * 1e7), round(LON * 1e7))
     assert g.command(m, mavlink.MAV_CMD_REQUEST_MESSAGE, 9999) == mavlink.MAV_RESULT_UNSUPPORTED
     assert g.command(m, mavlink.MAV_CMD_NAV_LAND) == mavlink.MAV_RESULT_UNSUPPORTED
 
 
 def test_command_int_and_set_mode_message(gcs) -> None:
     """COMMAND_INT works like COMMAND_LONG; the SET_MODE message is ACKed with its message id."""
-    sim, m = gcs()
-    m.mav.command_int_send(m.target_system, m.target_component, 0, mavlink.MAV_CMD_DO_SET_MODE, 0, 0,
-                           mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 0, 0, 0, 0, 0)
+    _sim, m = gcs()
+    m.mav.command_int_send(
+        m.target_system,
+        m.target_component,
+        0,
+        mavlink.MAV_CMD_DO_SET_MODE,
+        0,
+        0,
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        4,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
     ack = g.wait(m, "COMMAND_ACK", 2.0, lambda x: x.command == mavlink.MAV_CMD_DO_SET_MODE)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert g.wait(m, "HEARTBEAT", 2.0, lambda x: x.custom_mode == 4) is not None
@@ -104,7 +121,7 @@ def test_command_int_and_set_mode_message(gcs) -> None:
 
 def test_param_list_read_set(gcs) -> None:
     """PARAM_REQUEST_LIST lists the Rover subset (no NAVL1_*); PARAM_SET echoes; out of range is refused."""
-    sim, m = gcs()
+    _sim, m = gcs()
     m.mav.param_request_list_send(m.target_system, m.target_component)
     values = {}
     deadline = time.monotonic() + 3
@@ -120,7 +137,9 @@ def test_param_list_read_set(gcs) -> None:
     assert values["TURN_RADIUS"] == pytest.approx(5.0)
     assert g.set_param(m, "WP_RADIUS", 4.5) == pytest.approx(4.5)
     m.mav.param_request_read_send(m.target_system, m.target_component, b"WP_RADIUS", -1)
-    assert g.wait(m, "PARAM_VALUE", 1.0, lambda x: x.param_id == "WP_RADIUS").param_value == pytest.approx(4.5)
+    assert g.wait(m, "PARAM_VALUE", 1.0, lambda x: x.param_id == "WP_RADIUS").param_value == pytest.approx(
+        4.5
+    )
     assert g.set_param(m, "WP_SPEED", -3.0) == pytest.approx(2.0)  # refused: the old value comes back
 
 
