@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -133,11 +133,13 @@ def solve_in_water(
     say("tour")
     t = time.perf_counter()
     tour = solve_tour(ends, tparams, costs.overrides() or None)
+    # a repair round starts from a good tour and only has to route round a few new crossings
+    repair = replace(tparams, max_iterations=max(200, tparams.iterations_for(ends.n_passes) // 20))
     for _ in range(_MAX_ROUNDS):
         nodes = tour.nodes()
         if costs.check(nodes[0::2], nodes[1::2]) == 0:
             break
-        tour = solve_tour(ends, tparams, costs.overrides(), initial=tour)
+        tour = solve_tour(ends, repair, costs.overrides(), initial=tour)
     else:
         nodes = tour.nodes()
         costs.check(nodes[0::2], nodes[1::2])  # the last tour's land crossings get their water routes

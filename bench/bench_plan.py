@@ -1,0 +1,95 @@
+"""Single-boat planning benchmark: passes, route length, coverage efficiency, time, peak memory.
+
+Each case runs in its own process so that peak RSS (``ru_maxrss``) belongs to that case alone.
+Protocol: seed 0, default iteration budget, no time limit, start at a fixed interior point.
+Usage: ``python -m bench.bench_plan [--out bench/out/plan.md]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAKES = ROOT.parent / "shared" / "lakes"
+
+# name, file, footprint s (m), turning radius r (m)
+CASES = [
+    ("Estany de l'Illa (bundled)", ROOT / "shore/data/estany_de_lilla.geojson", 10.0, 6.0),
+    ("Sissabagama 1 km clip", LAKES / "sissabagama_clip_1km.geojson", 10.0, 6.0),
+    ("Long Lake NS", LAKES / "long_lake_ns.geojson", 10.0, 6.0),
+    ("Drawsko (GSHHG)", LAKES / "lake_drawsko_pl_gshhs.geojson", 40.0, 15.0),
+    ("Kipawa 13×10 km clip", LAKES / "quebec_kipawa_clip_13x10km.geojson", 20.0, 15.0),
+    ("Kipawa 13×10 km clip, s = 10 m", LAKES / "quebec_kipawa_clip_13x10km.geojson", 10.0, 8.0),
+]
+
+
+def run_one(path: str, s: float, r: float) -> dict[str, float]:
+    from common.area import load_area
+    from common.plan import plan_coverage
+    from common.plan_geojson import coverage_estimate
+    from common.types import Boat, Pose
+
+    area = load_area(path)
+    p = area.cover.buffer(-3 * r).representative_point()
+    t = time.perf_counter()
+    plan = plan_coverage(area, Boat(s, r), Pose(p.x, p.y, 0.0))
+    wall = time.perf_counter() - t
+    length = plan.routes[0].length_m
+    return {
+        "passes": plan.stats.n_passes,
+        "length_km": length / 1000.0,
+        "efficiency": (plan.stats.area_m2 / s) / length,
+        "coverage": coverage_estimate(plan),
+        "time_s": wall,
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        **{f"{k}_s": v for k, v in plan.stats.stage_s.items()},
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--one", nargs=3, metavar=("PATH", "S", "R"), help=argparse.SUPPRESS)
+    ap.add_argument("--out", default=str(ROOT / "bench/out/plan.md"))
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(run_one(args.one[0], float(args.one[1]), float(args.one[2]))))
+        return 0
+    # warm the numba cache once so that no case pays for compilation
+    subprocess.run([sys.executable, "-m", "bench.bench_plan", "--one", str(CASES[0][1]), "10", "6"], cwd=ROOT,
+                   check=True, capture_output=True)
+    rows = []
+    for name, path, s, r in CASES:
+        if not path.exists():
+            continue
+        res = subprocess.run([sys.executable, "-m", "bench.bench_plan", "--one", str(path), str(s), str(r)],
+                             cwd=ROOT, capture_output=True, text=True, check=True)
+        fig = json.loads(res.stdout.strip().splitlines()[-1])
+        rows.append((name, s, r, fig))
+        print(name, json.dumps({k: round(v, 3) for k, v in fig.items()}), flush=True)
+    lines = [
+        f"Machine: {platform.machine()}, {platform.python_version()}, 2 cores; seed 0; default budget.",
+        "",
+        "| area | s (m) | r (m) | passes | route (km) | efficiency | coverage | time (s) | costs / tour (s) | peak RSS (MB) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, s, r, f in rows:
+        lines.append(
+            f"| {name} | {s:g} | {r:g} | {f['passes']:.0f} | {f['length_km']:.1f} | {f['efficiency']:.3f} | "
+            f"{100 * f['coverage']:.2f} % | {f['time_s']:.1f} | {f['costs_s']:.1f} / {f['tour_s']:.1f} | {f['peak_mb']:.0f} |"
+        )
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
