@@ -11,7 +11,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from importlib.resources import files
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
@@ -43,6 +43,17 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
     return value
 
 
@@ -114,8 +125,31 @@ def build_parser() -> argparse.ArgumentParser:
         "--start",
         metavar="LON,LAT[,HEADING_DEG]",
         type=lonlat_heading,
+        action="append",
         required=True,
-        help="start (and end) pose: degrees; heading compass, default 0 = north",
+        help="start (and end) pose: degrees; heading compass, default 0 = north; "
+        "with --fleet, give one for all boats or one per boat (repeat the option)",
+    )
+    plan.add_argument(
+        "--fleet",
+        metavar="K",
+        type=positive_int,
+        default=None,
+        help="plan K boats' routes minimising the longest (default: one boat)",
+    )
+    plan.add_argument(
+        "--algorithm",
+        choices=("dcrc", "dcrc-fhk", "dcac"),
+        default="dcrc",
+        help="fleet algorithm (default dcrc: best split of the tour + MinMax search; "
+        "dcrc-fhk and dcac: the paper's Algorithms 1 and 2)",
+    )
+    plan.add_argument(
+        "--search-time",
+        metavar="SEC",
+        type=positive_float,
+        default=10.0,
+        help="time limit of the fleet's MinMax search, seconds (default 10)",
     )
     plan.add_argument("--seed", metavar="N", type=int, default=0, help="random seed (default 0)")
     plan.add_argument(
@@ -155,14 +189,23 @@ def _run_plan(
     footprint: float,
     radius: float,
     speed: float,
-    start_lonlat: tuple[float, float, float],
+    start_lonlat: tuple[float, float, float] | Sequence[tuple[float, float, float]],
     seed: int,
     time_limit: float | None,
     out: Path,
     png: Path | None,
     quiet: bool,
+    fleet: int | None = None,
+    algorithm: str = "dcrc",
+    search_time: float = 10.0,
 ) -> None:
-    """Plan, write the GeoJSON (and PNG) and show progress and a summary unless ``quiet``."""
+    """Plan, write the GeoJSON (and PNG) and show progress and a summary unless ``quiet``.
+
+    ``fleet`` = None plans one boat (``plan_coverage``); an integer K plans K boats
+    (``plan_fleet`` with ``algorithm``), from one start for all or one start per boat.
+    """
+    import warnings
+
     import numpy as np
     from rich.console import Console
 
@@ -172,21 +215,40 @@ def _run_plan(
 
     boat = Boat(footprint_m=footprint, turn_radius_m=radius, speed_mps=speed)
     params = PlanParams(seed=seed, time_limit_s=time_limit)
-    lon, lat, heading_deg = start_lonlat
-    x, y = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
-    start = Pose(float(x[0]), float(y[0]), compass_to_heading(heading_deg))
-    check_start(area, start)  # fail fast, before any planning
+    lonlats = [start_lonlat] if isinstance(start_lonlat[0], float) else list(start_lonlat)  # type: ignore[list-item]
+    starts = []
+    for lon, lat, heading_deg in lonlats:  # type: ignore[misc]
+        x, y = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
+        starts.append(Pose(float(x[0]), float(y[0]), compass_to_heading(heading_deg)))
+    if fleet is None and len(starts) > 1:
+        raise InputError(f"{len(starts)} start poses for one boat; give one --start, or --fleet K.")
+    if fleet is not None and len(starts) not in (1, fleet):
+        raise InputError(f"expected one --start for all boats or one per boat ({fleet}), got {len(starts)}.")
+    for start in starts:
+        check_start(area, start)  # fail fast, before any planning
+
+    def run(say: Callable[[str], None] | None) -> Plan:
+        if fleet is None:
+            return plan_coverage(area, boat, starts[0], params, say)
+        from common.fleet import FleetParams, plan_fleet
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            plan = plan_fleet(area, boat, starts, fleet, algorithm, params, say, FleetParams(search_time))
+        for w in caught:
+            print(f"shore: warning: {w.message}", file=sys.stderr)
+        return plan
 
     err = Console(stderr=True)
     show = not quiet and err.is_terminal
     if show:
         with err.status("planning: loading") as status:
-            plan = plan_coverage(area, boat, start, params, lambda stage: status.update(f"planning: {stage}"))
+            plan = run(lambda stage: status.update(f"planning: {stage}"))
             status.update("writing")
             coverage = coverage_estimate(plan)
             _write(plan, params, coverage, out, png)
     else:
-        plan = plan_coverage(area, boat, start, params)
+        plan = run(None)
         coverage = coverage_estimate(plan)
         _write(plan, params, coverage, out, png)
     if not quiet:
@@ -209,10 +271,23 @@ def print_summary(plan: Plan, coverage: float, out: Path, png: Path | None) -> N
     )
     for route in plan.routes:
         hours = route.length_m / boat.speed_mps / 3600
+        minutes = round(hours * 60)
         table.add_row(
             f"route {route.boat}",
-            f"{route.length_m / 1000:.2f} km, {int(hours)} h {round(hours % 1 * 60):02d} min "
+            f"{route.length_m / 1000:.2f} km, {len(route.visits)} passes, {minutes // 60} h {minutes % 60:02d} min "
             f"at {boat.speed_mps:g} m/s",
+        )
+    fleet = getattr(stats, "algorithm", "")
+    if fleet:
+        st = stats  # a FleetStats
+        table.add_row(
+            "fleet",
+            f"{st.n_used} of {st.n_boats} boats used ({100 * st.utilisation:.0f} %), {st.algorithm}",  # type: ignore[attr-defined]
+        )
+        table.add_row(
+            "longest route",
+            f"{st.max_m / 1000:.2f} km = {st.ratio_to_ideal:.3f} × ideal {st.ideal_m / 1000:.2f} km "  # type: ignore[attr-defined]
+            f"(lower bound {st.lower_bound_m / 1000:.2f} km)",  # type: ignore[attr-defined]
         )
     table.add_row("coverage estimate", f"{100 * coverage:.2f} % of {stats.area_m2 / 1e4:.2f} ha")
     table.add_row("unreached area", f"{stats.unreached_m2:.0f} m²")
@@ -224,7 +299,9 @@ def print_summary(plan: Plan, coverage: float, out: Path, png: Path | None) -> N
 def _write(plan: Plan, params: PlanParams, coverage: float, out: Path, png: Path | None) -> None:
     from common.plan_geojson import plan_to_geojson
 
-    doc = plan_to_geojson(plan, params=params, coverage=coverage)
+    from common.fleet import fleet_props
+
+    doc = plan_to_geojson(plan, fleet_props(plan), params=params, coverage=coverage)
     out.write_text(json.dumps(doc, allow_nan=False), encoding="utf-8")
     if png is not None:
         from .plot import plot_plan
@@ -254,6 +331,9 @@ def _cmd_plan(args: argparse.Namespace) -> None:
         Path(args.output),
         Path(args.png) if args.png else None,
         args.quiet,
+        args.fleet,
+        args.algorithm,
+        args.search_time,
     )
 
 

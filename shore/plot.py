@@ -43,6 +43,16 @@ def _draw_water(ax: Axes, geom: Polygon | MultiPolygon, edge: str, style: str, z
             )
 
 
+def _fleet_line(stats: object) -> str:
+    """A title line with the fleet figures when the stats are a fleet's (``FleetStats``)."""
+    if not getattr(stats, "algorithm", ""):
+        return ""
+    return (
+        f"\n{stats.n_used}/{stats.n_boats} boats · longest {stats.max_m / 1000:.2f} km = "  # type: ignore[attr-defined]
+        f"{stats.ratio_to_ideal:.3f} × ideal · lower bound {stats.lower_bound_m / 1000:.2f} km"  # type: ignore[attr-defined]
+    )
+
+
 def plot_plan(plan: Plan, path_png: str | Path, dpi: int = 150) -> None:
     """Draw ``plan`` to a PNG file.
 
@@ -94,7 +104,7 @@ def plot_plan(plan: Plan, path_png: str | Path, dpi: int = 150) -> None:
             color=colour,
             lw=0.9,
             zorder=6,
-            label=f"{route.boat}: {route.length_m / 1000:.2f} km",
+            label=f"{route.boat}: {route.length_m / 1000:.2f} km, {len(route.visits)} passes",
         )
         s = route.start
         ax.plot(s.x, s.y, marker="o", ms=7, mfc=colour, mec="black", zorder=8, ls="none")
@@ -117,7 +127,8 @@ def plot_plan(plan: Plan, path_png: str | Path, dpi: int = 150) -> None:
         f"{stats.n_passes} passes ({stats.n_headland} headland) in {stats.n_cells} cells · "
         f"route {total / 1000:.2f} km\n"
         f"footprint {plan.boat.footprint_m:g} m · turn radius {plan.boat.turn_radius_m:g} m · "
-        f"unreached {stats.unreached_m2:.0f} m² · {stats.solver} {stats.runtime_s:.1f} s",
+        f"unreached {stats.unreached_m2:.0f} m² · {stats.solver} {stats.runtime_s:.1f} s"
+        + _fleet_line(stats),
         fontsize=10,
     )
     handles, labels = ax.get_legend_handles_labels()

@@ -1,0 +1,67 @@
+"""``shore plan --fleet K``: K routes that pass the contract checker, per-boat starts, bad fleet input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from tests.shore.test_cli import VERIFY, assert_one_line_error, box_files, shore, start_arg  # noqa: F401
+
+__all__ = ["box_files"]  # the fixture, re-used
+
+
+def test_fleet_plan_contract(box_files: tuple[Path, Path], tmp_path: Path) -> None:
+    """--fleet 3 with one western start: 3 routes, fleet figures in the plan Feature, verify_plan passes."""
+    area, nav = box_files
+    out = tmp_path / "plan.geojson"
+    png = tmp_path / "plan.png"
+    result = shore("plan", str(area), "--navigable", str(nav), "--footprint", "10", "--radius", "8",
+                   "--start", start_arg(-40, -40, 90), "--fleet", "3", "--speed", "1.5",
+                   "-o", str(out), "--png", str(png))  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "longest route" in result.stdout and "boat3" in result.stdout
+    assert png.stat().st_size > 0
+    doc = json.loads(out.read_text())
+    plan = [f for f in doc["features"] if f["properties"]["kind"] == "plan"][0]["properties"]
+    assert plan["n_boats"] == 3 and plan["algorithm"] == "dcrc" and plan["utilisation"] == 1.0
+    assert plan["lower_bound_m"] <= plan["max_route_m"]
+    assert [b["boat"] for b in plan["boats"]] == ["boat1", "boat2", "boat3"]
+    assert plan["boats"][0]["duration_s"] == round(plan["boats"][0]["length_m"] / 1.5, 1)
+    check = subprocess.run(
+        [sys.executable, str(VERIFY), str(out), "--area", str(area), "--navigable", str(nav), "--footprint", "10",
+         "--radius", "8", "--boats", "3", "--min-coverage", "0.995", "--max-outside-m", "0.5"],
+        check=False, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_fleet_per_boat_starts(box_files: tuple[Path, Path], tmp_path: Path) -> None:
+    """Two boats with their own --start each (negative longitudes typed as is), algorithm dcac."""
+    area, nav = box_files
+    out = tmp_path / "plan.geojson"
+    result = shore("plan", str(area), "--navigable", str(nav), "--footprint", "10", "--radius", "8",
+                   "--start", start_arg(-40, -40), "--start", start_arg(240, 190, 180),
+                   "--fleet", "2", "--algorithm", "dcac", "--quiet", "-o", str(out))  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    routes = [f for f in json.loads(out.read_text())["features"] if f["properties"]["kind"] == "route"]
+    assert len(routes) == 2
+    assert routes[0]["geometry"]["coordinates"][0] != routes[1]["geometry"]["coordinates"][0]
+
+
+def test_fleet_start_count_mismatch(box_files: tuple[Path, Path], tmp_path: Path) -> None:
+    """Two --start for three boats: one-line error, exit 2."""
+    area, nav = box_files
+    result = shore("plan", str(area), "--navigable", str(nav), "--footprint", "10", "--radius", "8",
+                   "--start", start_arg(-40, -40), "--start", start_arg(240, 190),
+                   "--fleet", "3", "-o", str(tmp_path / "p.geojson"))  # fmt: skip
+    assert_one_line_error(result, "start")
+
+
+def test_fleet_zero_boats(box_files: tuple[Path, Path], tmp_path: Path) -> None:
+    """--fleet 0: argparse's one-line error, exit 2."""
+    area, nav = box_files
+    result = shore("plan", str(area), "--navigable", str(nav), "--footprint", "10", "--radius", "8",
+                   "--start", start_arg(-40, -40), "--fleet", "0", "-o", str(tmp_path / "p.geojson"))  # fmt: skip
+    assert_one_line_error(result, "--fleet")
