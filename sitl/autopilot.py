@@ -18,8 +18,9 @@ from .boat import Boat, BoatState, Hull
 from .faults import Fault
 from .geo import LocalFrame, LonLat
 from .guidance import GRAVITY_MPS2, ControlLimits, Point
-from .items import FENCE, MISSION, RALLY, MissionItem, home_item, mavlink
+from .items import FENCE, MISSION, RALLY, MissionItem, home_item
 from .link import Link, Transport
+from .mav import Result, mavlink
 from .mission import MissionProtocol
 from .navigator import AUTO, GUIDED, MODE_NAMES, RTL, Navigator, Tuning, degrees_per_second
 from .params import ParamStore, rover_param_specs
@@ -408,7 +409,7 @@ class Vehicle:
         result = (
             self._set_mode(int(msg.custom_mode))
             if msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-            else mavlink.MAV_RESULT_UNSUPPORTED
+            else Result.UNSUPPORTED
         )
         # ArduPilot acknowledges the SET_MODE message with a COMMAND_ACK whose command is the message id.
         self._ack(mavlink.MAVLINK_MSG_ID_SET_MODE, result, msg)
@@ -431,8 +432,8 @@ class Vehicle:
 
     def _on_param_request_read(self, msg: mavlink.MAVLink_message) -> None:
         name = self.params.name_at(int(msg.param_index)) if msg.param_index >= 0 else _param_id(msg.param_id)
-        if name in self.params.names():
-            self._send_param(name)  # type: ignore[arg-type]  # membership checked
+        if name is not None and name in self.params.names():
+            self._send_param(name)
 
     def _on_param_set(self, msg: mavlink.MAVLink_message) -> None:
         name = _param_id(msg.param_id)
@@ -476,10 +477,10 @@ class Vehicle:
     # ----------------------------------------------------------------- commands
     def _set_mode(self, mode: int) -> int:
         if mode not in MODE_NAMES:
-            return mavlink.MAV_RESULT_UNSUPPORTED
+            return Result.UNSUPPORTED
         if not self.nav.set_mode(mode, self._estimate(), self.sim_t):
-            return mavlink.MAV_RESULT_FAILED
-        return mavlink.MAV_RESULT_ACCEPTED
+            return Result.FAILED
+        return Result.ACCEPTED
 
     def _command(self, command: int, p: tuple[float, ...], msg: mavlink.MAVLink_message) -> int:
         m = mavlink
@@ -487,33 +488,33 @@ class Vehicle:
             return self._arm(p[0] >= 0.5)
         if command == m.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return m.MAV_RESULT_UNSUPPORTED
+                return Result.UNSUPPORTED
             return self._set_mode(int(p[1]))
         if command == m.MAV_CMD_MISSION_START:
             if not self.nav.has_mission():
-                return m.MAV_RESULT_FAILED
+                return Result.FAILED
             first = int(p[0])
             if first >= 1 and not self.nav.set_current(first, self._estimate(), self.sim_t):
-                return m.MAV_RESULT_DENIED
+                return Result.DENIED
             return self._set_mode(AUTO)
         if command == m.MAV_CMD_DO_SET_MISSION_CURRENT:
             return (
-                m.MAV_RESULT_ACCEPTED
+                Result.ACCEPTED
                 if self.nav.set_current(int(p[0]), self._estimate(), self.sim_t)
-                else m.MAV_RESULT_DENIED
+                else Result.DENIED
             )
         if command == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return self._set_mode(RTL)
         if command == m.MAV_CMD_DO_CHANGE_SPEED:
             if p[1] <= 0:
-                return m.MAV_RESULT_DENIED
+                return Result.DENIED
             self.nav.set_speed(p[1])
-            return m.MAV_RESULT_ACCEPTED
+            return Result.ACCEPTED
         if command == m.MAV_CMD_SET_MESSAGE_INTERVAL:
             return (
-                m.MAV_RESULT_ACCEPTED
+                Result.ACCEPTED
                 if self.streams.set_interval(int(p[0]), p[1], self.sim_t)
-                else m.MAV_RESULT_UNSUPPORTED
+                else Result.UNSUPPORTED
             )
         if command == m.MAV_CMD_GET_MESSAGE_INTERVAL:
             interval = self.streams.interval_s(int(p[0]))
@@ -522,7 +523,7 @@ class Vehicle:
                     int(p[0]), -1 if math.isinf(interval) else int(interval * 1e6)
                 )
             )
-            return m.MAV_RESULT_ACCEPTED
+            return Result.ACCEPTED
         if command == m.MAV_CMD_REQUEST_MESSAGE:
             return self._send_requested(int(p[0]))
         if command == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
@@ -531,17 +532,17 @@ class Vehicle:
             return self._send_requested(HOME_POSITION)
         if command == m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
             if int(p[0]) != 1:
-                return m.MAV_RESULT_UNSUPPORTED
+                return Result.UNSUPPORTED
             if self.nav.armed:
-                return m.MAV_RESULT_DENIED  # ArduPilot refuses to reboot while armed
+                return Result.DENIED  # ArduPilot refuses to reboot while armed
             # Reboot on the next update, after the link has carried this ACK out.
             self._reboot_pending = True
-            return m.MAV_RESULT_ACCEPTED
-        return m.MAV_RESULT_UNSUPPORTED
+            return Result.ACCEPTED
+        return Result.UNSUPPORTED
 
     def _arm(self, arm: bool) -> int:
         if arm == self.nav.armed:
-            return mavlink.MAV_RESULT_ACCEPTED
+            return Result.ACCEPTED
         self.nav.armed = arm
         if arm:
             # Like ArduPilot, arming moves HOME to where the vehicle is.
@@ -551,7 +552,7 @@ class Vehicle:
             self.statustext(mavlink.MAV_SEVERITY_INFO, "Throttle armed")
         else:
             self.statustext(mavlink.MAV_SEVERITY_INFO, "Throttle disarmed")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return Result.ACCEPTED
 
     def _send_requested(self, msg_id: int) -> int:
         m = mavlink
@@ -572,7 +573,7 @@ class Vehicle:
                     [0] * 18,
                 )
             )
-            return m.MAV_RESULT_ACCEPTED
+            return Result.ACCEPTED
         if msg_id == HOME_POSITION:
             self._after_ack.append(
                 m.MAVLink_home_position_message(
@@ -589,12 +590,12 @@ class Vehicle:
                     int(self._unix_time(self.sim_t) * 1e6),
                 )
             )
-            return m.MAV_RESULT_ACCEPTED
+            return Result.ACCEPTED
         builder = _BUILDERS.get(msg_id)
         if builder is None:
-            return m.MAV_RESULT_UNSUPPORTED
+            return Result.UNSUPPORTED
         self._after_ack.append(builder(self.snapshot()))
-        return m.MAV_RESULT_ACCEPTED
+        return Result.ACCEPTED
 
     def close(self) -> None:
         """Save state and close the link."""

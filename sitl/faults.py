@@ -109,7 +109,7 @@ def parse_fault(text: str) -> Fault:
     name = name.strip().lower()
     if name not in FAULT_KINDS:
         raise FaultSpecError(f"Unknown fault {name!r} in {text!r}; expected one of {', '.join(FAULT_KINDS)}.")
-    kind: FaultKind = name  # type: ignore[assignment]  # checked against FAULT_KINDS just above
+    kind: FaultKind = name
     if kind == "reboot":
         if args:
             raise FaultSpecError(f"Fault 'reboot' takes no arguments, got {text!r}.")
@@ -123,7 +123,7 @@ def parse_fault(text: str) -> Fault:
         fraction = _numbers(kind, frac_text, 1, 1)[0] if frac_text else 1.0
         if not 0.0 <= fraction <= 1.0:
             raise FaultSpecError(f"Expected a sonar fault fraction in [0, 1], got {fraction!r}.")
-        return Fault(kind, at_s, boat, (fraction,), mode_text)  # type: ignore[arg-type]  # checked above
+        return Fault(kind, at_s, boat, (fraction,), mode_text)
     if kind == "steering":
         values = _numbers(kind, args, 1, 2)
         if values[0] < 1.0:

@@ -150,23 +150,23 @@ def validate(item: MissionItem, mission_type: int) -> int:
     radius), ``MAV_MISSION_INVALID_PARAM5_X`` / ``PARAM6_Y`` (latitude / longitude out of range).
     """
     if item.command not in SUPPORTED_COMMANDS.get(mission_type, frozenset()):
-        return mavlink.MAV_MISSION_UNSUPPORTED
+        return int(mavlink.MAV_MISSION_UNSUPPORTED)
     if item.command in LOCATION_COMMANDS:
         if item.frame not in LOCATION_FRAMES:
-            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+            return int(mavlink.MAV_MISSION_UNSUPPORTED_FRAME)
         if not -900_000_000 <= item.x <= 900_000_000:
-            return mavlink.MAV_MISSION_INVALID_PARAM5_X
+            return int(mavlink.MAV_MISSION_INVALID_PARAM5_X)
         if not -1_800_000_000 <= item.y <= 1_800_000_000:
-            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+            return int(mavlink.MAV_MISSION_INVALID_PARAM6_Y)
     polygon = item.command in (FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION)
     if polygon and not (math.isfinite(item.param1) and 3 <= item.param1 <= 255):
-        return mavlink.MAV_MISSION_INVALID_PARAM1
+        return int(mavlink.MAV_MISSION_INVALID_PARAM1)
     circle = item.command in (FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION)
     if circle and not (math.isfinite(item.param1) and item.param1 > 0):
-        return mavlink.MAV_MISSION_INVALID_PARAM1
+        return int(mavlink.MAV_MISSION_INVALID_PARAM1)
     if item.command == DO_CHANGE_SPEED and not math.isfinite(item.param2):
-        return mavlink.MAV_MISSION_INVALID_PARAM2
-    return mavlink.MAV_MISSION_ACCEPTED
+        return int(mavlink.MAV_MISSION_INVALID_PARAM2)
+    return int(mavlink.MAV_MISSION_ACCEPTED)
 
 
 def _whole(value: float, high: int) -> float:

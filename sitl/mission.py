@@ -23,7 +23,8 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from .items import FENCE, MISSION, RALLY, MissionItem, as_stored, mavlink, validate
+from .items import FENCE, MISSION, RALLY, MissionItem, as_stored, validate
+from .mav import mavlink
 
 log = logging.getLogger(__name__)
 

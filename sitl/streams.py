@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .items import mavlink
+from .mav import mavlink
 
 HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 SYS_STATUS = mavlink.MAVLINK_MSG_ID_SYS_STATUS

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .items import mavlink
+from .mav import mavlink
 from .navigator import AUTO, GUIDED, MANUAL, RTL
 
 SENSORS = (
