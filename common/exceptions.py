@@ -5,7 +5,8 @@ Exception tree (the shore CLI and the agent each catch ``FlotillaError`` once)::
     FlotillaError
     ├── InputError (ValueError)          bad user input: files, polygons, parameters
     │   ├── GeometryError                unreadable, empty or self-intersecting area
-    │   └── StartPoseError               a start pose on land or unreachable by water
+    │   ├── StartPoseError               a start pose on land or unreachable by water
+    │   └── AssignmentError              an assignment message that does not decode or validate
     └── PlanningError (RuntimeError)     the planner could not produce a valid plan
 """
 
@@ -28,3 +29,7 @@ class StartPoseError(InputError):
 
 class PlanningError(FlotillaError, RuntimeError):
     """The planner could not produce a plan that meets its contract."""
+
+
+class AssignmentError(InputError):
+    """An assignment message that does not decode or breaks its schema (names the field)."""
