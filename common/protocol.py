@@ -1,0 +1,214 @@
+"""The shore ↔ boat protocol: key expressions and versioned messages.
+
+Key expressions live under ``flotilla/<fleet>/<boat>/``:
+
+============  ================  ==========================================================
+key           direction         how
+============  ================  ==========================================================
+assignment    shore → boat      put/subscribe (signed envelope); shore queryable for late boats
+ack           boat → shore      put/subscribe; boat queryable answers its last ack
+telemetry     boat → shore      put/subscribe at 2 Hz; boat queryable answers the latest
+event         boat → shore      put/subscribe; events raised offline are queued on disk
+command       shore → boat      put/subscribe (signed envelope)
+alive         boat              liveliness token; shore liveliness subscriber (presence)
+============  ================  ==========================================================
+
+Messages are JSON objects with an integer ``v`` (protocol version) and a ``type`` tag. Decoding
+is strict: an unknown ``v`` or ``type``, a missing field, an unknown field or a wrong type raises
+:class:`ProtocolError` whose message says what was wrong. See ``docs/protocol.md``.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Literal, TypeVar
+
+import msgspec
+
+from .exceptions import FlotillaError
+
+VERSION = 1
+ROOT = "flotilla"
+TOPICS = ("assignment", "ack", "telemetry", "event", "command", "alive")
+_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+EVENT_KINDS = (
+    "started",
+    "pass_done",
+    "replanned",
+    "fault",
+    "finished",
+    "paused",
+    "resumed",
+    "aborted",
+    "rejected",
+    "link_up",
+    "link_down",
+)
+COMMAND_ACTIONS = ("pause", "resume", "abort")
+
+
+class ProtocolError(FlotillaError, ValueError):
+    """A message that is malformed, of an unknown version or of the wrong type."""
+
+
+def _check_name(what: str, name: str) -> str:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ValueError(f"Expected {what} of 1-64 letters, digits, '-' or '_', got {name!r}.")
+    return name
+
+
+def key(fleet: str, boat: str, topic: str) -> str:
+    """``flotilla/<fleet>/<boat>/<topic>``; ``boat`` may be ``"*"`` for a subscription or query."""
+    if topic not in TOPICS:
+        raise ValueError(f"Expected topic in {TOPICS}, got {topic!r}.")
+    _check_name("fleet", fleet)
+    if boat != "*":
+        _check_name("boat", boat)
+    return f"{ROOT}/{fleet}/{boat}/{topic}"
+
+
+def parse_key(key_expr: str) -> tuple[str, str, str]:
+    """``"flotilla/f/boat1/ack"`` → ``("f", "boat1", "ack")``; raises ProtocolError otherwise."""
+    parts = str(key_expr).split("/")
+    if len(parts) != 4 or parts[0] != ROOT or parts[3] not in TOPICS:
+        raise ProtocolError(f"not a flotilla key expression: {key_expr!r}")
+    return parts[1], parts[2], parts[3]
+
+
+class _Msg(msgspec.Struct, kw_only=True, forbid_unknown_fields=True, tag_field="type"):
+    v: int = VERSION
+    fleet: str
+    boat: str
+
+
+class Ack(_Msg, tag="ack"):
+    """The boat's answer to an assignment: accepted, or rejected with the reason."""
+
+    version: int  # the assignment version acked (-1 if it could not be read)
+    accepted: bool
+    reason: str = ""
+    at: float = 0.0  # boat clock, Unix seconds
+
+
+class Link(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Link health seen by the boat."""
+
+    online: bool = True
+    reconnects: int = 0
+    queued_events: int = 0
+    rssi_dbm: float | None = None
+
+
+class Telemetry(_Msg, tag="telemetry"):
+    """The boat's state, published at the telemetry rate (default 2 Hz)."""
+
+    t: float  # Unix seconds
+    lat: float | None = None
+    lon: float | None = None
+    heading_deg: float | None = None  # compass
+    speed_mps: float | None = None
+    mode: str = "idle"
+    armed: bool = False
+    assignment_version: int = -1
+    passes_done: int = 0
+    passes_total: int = 0
+    xte_m: float | None = None  # cross-track error
+    turning_radius_m: float | None = None  # radius in use
+    sonar_fixes: int = 0
+    sonar_errors: int = 0
+    link: Link = msgspec.field(default_factory=Link)
+
+
+class Event(_Msg, tag="event"):
+    """Something that happened once: started, pass done, replanned, fault, finished, ..."""
+
+    seq: int  # per boat, increasing
+    t: float
+    kind: str
+    detail: str = ""
+    data: dict[str, Any] = msgspec.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in EVENT_KINDS:
+            raise ValueError(f"Expected event kind in {EVENT_KINDS}, got {self.kind!r}.")
+
+
+class Command(_Msg, tag="command"):
+    """An operator command (signed by the shore): pause, resume or abort-and-return."""
+
+    action: Literal["pause", "resume", "abort"]
+    seq: int  # increasing per fleet (shore clock in ns); a boat ignores seq <= the last it ran
+    issued_at: float
+    expires_at: float
+
+
+Message = Ack | Telemetry | Event | Command
+M = TypeVar("M", Ack, Telemetry, Event, Command)
+
+
+class _Header(msgspec.Struct):
+    v: Any = None
+    type: Any = None
+
+
+_decoders: dict[type[Any], msgspec.json.Decoder[Any]] = {}
+_encoder = msgspec.json.Encoder()
+_header = msgspec.json.Decoder(_Header)
+
+
+def encode(msg: Message) -> bytes:
+    """The message as compact JSON bytes."""
+    return _encoder.encode(msg)
+
+
+def check_version(data: bytes | str, what: str, expected_type: str | None = None) -> None:
+    """Raise ProtocolError unless ``data`` is a JSON object with ``v == VERSION`` (and the type)."""
+    try:
+        head = _header.decode(data)
+    except (msgspec.DecodeError, msgspec.ValidationError) as error:
+        raise ProtocolError(f"malformed {what}: {error}") from None
+    if head.v is None:
+        raise ProtocolError(f"malformed {what}: no protocol version field 'v'")
+    if head.v != VERSION:
+        raise ProtocolError(f"unsupported {what} version {head.v!r}; this node speaks version {VERSION}")
+    if expected_type is not None and head.type != expected_type:
+        raise ProtocolError(f"malformed {what}: expected type {expected_type!r}, got {head.type!r}")
+
+
+def decode(data: bytes | str, cls: type[M]) -> M:
+    """Strictly decode ``data`` as ``cls``; raises ProtocolError with the reason."""
+    what = cls.__name__.lower()
+    tag = cls.__struct_config__.tag
+    check_version(data, what, str(tag))
+    dec = _decoders.get(cls)
+    if dec is None:
+        dec = _decoders[cls] = msgspec.json.Decoder(cls)
+    try:
+        msg: M = dec.decode(data)
+    except (msgspec.DecodeError, msgspec.ValidationError) as error:
+        raise ProtocolError(f"malformed {what}: {error}") from None
+    _check_name("fleet", msg.fleet)
+    _check_name("boat", msg.boat)
+    return msg
+
+
+__all__ = [
+    "COMMAND_ACTIONS",
+    "EVENT_KINDS",
+    "ROOT",
+    "TOPICS",
+    "VERSION",
+    "Ack",
+    "Command",
+    "Event",
+    "Link",
+    "Message",
+    "ProtocolError",
+    "Telemetry",
+    "check_version",
+    "decode",
+    "encode",
+    "key",
+    "parse_key",
+]

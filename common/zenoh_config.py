@@ -1,0 +1,154 @@
+"""Build a ``zenoh.Config`` from explicit parameters: the one place Flotilla configures Zenoh.
+
+Every config has multicast and gossip scouting off: boats and shore only ever talk to the
+endpoints they are given (``tcp/HOST:PORT`` or ``tls/HOST:PORT``), never to whatever answers on
+the LAN. Keys follow zenoh 1.x ``DEFAULT_CONFIG.json5``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+MODES = ("client", "peer", "router")
+
+
+@dataclass(frozen=True)
+class TlsOptions:
+    """TLS (and mutual TLS) files for one node, PEM paths.
+
+    A listener (the shore) sets ``certificate``/``private_key`` as its listen pair; a connecting node
+    (a boat) sets them as its connect pair. ``mtls`` makes the listener demand a client certificate
+    signed by ``root_ca`` (and the client present one).
+    """
+
+    root_ca: str
+    certificate: str | None = None
+    private_key: str | None = None
+    mtls: bool = True
+    verify_name: bool = True
+
+    def __post_init__(self) -> None:
+        if (self.certificate is None) != (self.private_key is None):
+            raise ValueError("Expected both certificate and private_key, or neither.")
+        for name in ("root_ca", "certificate", "private_key"):
+            value = getattr(self, name)
+            if value is not None and not Path(value).is_file():
+                raise ValueError(f"Expected {name} to be a readable PEM file, got {value!r}.")
+
+
+def build_config(
+    mode: str,
+    *,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    lease_ms: int | None = None,
+    tls: TlsOptions | None = None,
+    acl: Mapping[str, Any] | None = None,
+    retry_ms: tuple[int, int] = (200, 1000),
+) -> zenoh.Config:
+    """A zenoh config with scouting off and only the given endpoints.
+
+    Parameters
+    ----------
+    mode
+        ``"client"``, ``"peer"`` or ``"router"``.
+    listen, connect
+        Endpoints such as ``"tcp/127.0.0.1:7447"`` or ``"tls/shore.local:7447"``.
+    lease_ms
+        Session lease in milliseconds (``transport/link/tx/lease``); a silent (partitioned or
+        frozen) node is declared gone after about one lease. Default: zenoh's 10 000 ms.
+    tls
+        Certificates; the pair is used as listen pair if ``listen`` is given, else as connect pair.
+    acl
+        An ``access_control`` table (``enabled``, ``default_permission``, ``rules``, ``subjects``,
+        ``policies``), applied on this node only.
+    retry_ms
+        Reconnect back-off (initial, maximum) in milliseconds.
+
+    Raises
+    ------
+    ValueError
+        An unknown mode, an endpoint without a ``tcp/``, ``tls/`` or ``udp/`` locator, or a
+        non-positive lease.
+    """
+    if mode not in MODES:
+        raise ValueError(f"Expected mode in {MODES}, got {mode!r}.")
+    for ep in (*listen, *connect):
+        if not isinstance(ep, str) or ep.split("/", 1)[0] not in ("tcp", "tls", "udp", "quic"):
+            raise ValueError(f"Expected an endpoint like 'tcp/127.0.0.1:7447', got {ep!r}.")
+    if lease_ms is not None and lease_ms <= 0:
+        raise ValueError(f"Expected lease_ms > 0, got {lease_ms!r}.")
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps(mode))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("scouting/gossip/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    c.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    c.insert_json5(
+        "connect/retry", json.dumps({"period_init_ms": retry_ms[0], "period_max_ms": retry_ms[1]})
+    )
+    if lease_ms is not None:
+        c.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+        c.insert_json5("transport/link/tx/keep_alive", "4")
+    if tls is not None:
+        t: dict[str, Any] = {
+            "root_ca_certificate": tls.root_ca,
+            "enable_mtls": tls.mtls,
+            "verify_name_on_connect": tls.verify_name,
+        }
+        if tls.certificate is not None:
+            side = "listen" if listen else "connect"
+            t[f"{side}_certificate"] = tls.certificate
+            t[f"{side}_private_key"] = tls.private_key
+        for key, value in t.items():
+            c.insert_json5(f"transport/link/tls/{key}", json.dumps(value))
+    if acl is not None:
+        c.insert_json5("access_control", json.dumps(dict(acl)))
+    return c
+
+
+def boat_acl(fleet: str, boats: Sequence[str], subject: str = "cert_common_names") -> dict[str, Any]:
+    """An ``access_control`` table for the shore router: each boat writes only under its own keys.
+
+    Default deny; boat ``b`` (authenticated by its certificate CN or username, ``subject``) may
+    put, subscribe, query, reply and declare liveliness under ``flotilla/<fleet>/<b>/**``. The shore's
+    own session is local to the router and is not filtered.
+    """
+    if subject not in ("cert_common_names", "usernames"):
+        raise ValueError(f"Expected subject 'cert_common_names' or 'usernames', got {subject!r}.")
+    messages = [
+        "put",
+        "delete",
+        "declare_subscriber",
+        "query",
+        "reply",
+        "declare_queryable",
+        "liveliness_token",
+        "liveliness_query",
+        "declare_liveliness_subscriber",
+    ]
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": [
+            {
+                "id": f"{b}_own",
+                "messages": messages,
+                "flows": ["ingress", "egress"],
+                "permission": "allow",
+                "key_exprs": [f"flotilla/{fleet}/{b}/**"],
+            }
+            for b in boats
+        ],
+        "subjects": [{"id": f"{b}_id", subject: [b]} for b in boats],
+        "policies": [{"rules": [f"{b}_own"], "subjects": [f"{b}_id"]} for b in boats],
+    }
+
+
+__all__ = ["MODES", "TlsOptions", "boat_acl", "build_config"]
