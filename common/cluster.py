@@ -46,7 +46,9 @@ def pass_graph(passes: Sequence[Pass], footprint_m: float) -> list[dict[int, flo
     swaths = shapely.buffer(np.array(lines, dtype=object), half, cap_style="flat")
     tree = shapely.STRtree(swaths)
     left, right = tree.query(swaths, predicate="intersects")
-    mid = np.array([shapely.get_coordinates(shapely.line_interpolate_point(g, 0.5, normalized=True))[0] for g in lines])
+    mid = np.array(
+        [shapely.get_coordinates(shapely.line_interpolate_point(g, 0.5, normalized=True))[0] for g in lines]
+    )
     adj: list[dict[int, float]] = [{} for _ in passes]
     for i, j in zip(left.tolist(), right.tolist()):
         if i != j:
@@ -59,7 +61,9 @@ def bfs_clusters(
 ) -> list[list[int]]:
     """``len(starts)`` clusters of pass indices, balanced as the module docstring says (boat order)."""
     n, k = len(passes), len(starts)
-    mid = np.array([p.points[len(p.points) // 2] if len(p.points) > 2 else p.points.mean(axis=0) for p in passes])
+    mid = np.array(
+        [p.points[len(p.points) // 2] if len(p.points) > 2 else p.points.mean(axis=0) for p in passes]
+    )
     length = np.array([p.length_m for p in passes])
     edge_mean = float(np.mean([c for a in adj for c in a.values()])) if any(adj) else 0.0
     work_total = float(length.sum()) + edge_mean * max(n - 1, 0)
@@ -100,5 +104,7 @@ def dcac(fc: FleetCosts, params: object, say: Callable[[str], None]) -> list[lis
     adj = pass_graph(fc.passes, fc.boat.footprint_m)
     clusters = bfs_clusters(fc.passes, adj, fc.starts)
     say("tour")
-    tparams = TourParams(seed=int(getattr(params, "seed", 0)), time_limit_s=getattr(params, "time_limit_s", None))
+    tparams = TourParams(
+        seed=int(getattr(params, "seed", 0)), time_limit_s=getattr(params, "time_limit_s", None)
+    )
     return [fc.solve(b, ids, tparams) for b, ids in enumerate(clusters)]

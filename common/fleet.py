@@ -87,10 +87,17 @@ class FleetStats(PlanStats):
             "ideal_m": round(self.ideal_m, 2),
             "ratio_max_to_ideal": round(self.ratio_to_ideal, 5),
             "lower_bound_m": round(self.lower_bound_m, 2),
-            "ratio_max_to_lower_bound": round(self.max_m / self.lower_bound_m, 5) if self.lower_bound_m else None,
+            "ratio_max_to_lower_bound": round(self.max_m / self.lower_bound_m, 5)
+            if self.lower_bound_m
+            else None,
             "single_tour_m": round(self.single_tour_m, 2),
             "boats": [
-                {"boat": f"boat{b + 1}", "length_m": round(c, 2), "passes": n, "duration_s": round(c / speed_mps, 1)}
+                {
+                    "boat": f"boat{b + 1}",
+                    "length_m": round(c, 2),
+                    "passes": n,
+                    "duration_s": round(c / speed_mps, 1),
+                }
                 for b, (c, n) in enumerate(zip(self.route_m, self.route_passes))
             ],
         }
@@ -104,7 +111,9 @@ class FleetAlgorithm(Protocol):
     ) -> list[list[Visit]]: ...
 
 
-def _dcrc(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+def _dcrc(
+    fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress
+) -> list[list[Visit]]:
     from .split import optimal_split
 
     routes = optimal_split(fc, tour)
@@ -112,13 +121,17 @@ def _dcrc(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetPar
     return minmax_search(fc, routes, MinMaxParams(time_limit_s=fleet.search_time_s, seed=params.seed))
 
 
-def _dcrc_fhk(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+def _dcrc_fhk(
+    fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress
+) -> list[list[Visit]]:
     from .split import fhk_split
 
     return fhk_split(fc, tour)
 
 
-def _dcac(fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress) -> list[list[Visit]]:
+def _dcac(
+    fc: FleetCosts, tour: list[Visit], params: PlanParams, fleet: FleetParams, say: Progress
+) -> list[list[Visit]]:
     from .cluster import dcac
 
     return dcac(fc, params, say)
@@ -171,6 +184,10 @@ def fleet_lower_bound(fc: FleetCosts, k: int) -> float:
     return max(lb1, lb2)
 
 
+_PARAMS = PlanParams()
+_FLEET = FleetParams()
+
+
 def _starts_for(starts: Sequence[Pose], k: int) -> list[Pose]:
     if len(starts) == 1:
         return [starts[0]] * k
@@ -185,9 +202,9 @@ def plan_fleet(
     starts: Sequence[Pose],
     k: int,
     algorithm: str = "dcrc",
-    params: PlanParams = PlanParams(),
+    params: PlanParams = _PARAMS,
     progress: Progress | None = None,
-    fleet: FleetParams = FleetParams(),
+    fleet: FleetParams = _FLEET,
 ) -> Plan:
     """Plan ``k`` boats' routes that together cover the area, minimising the longest.
 

@@ -120,8 +120,10 @@ class FleetCosts:
                 continue
             home = z == n2  # exit(a) → start; else start → entry(z)
             good = [
-                w for w in range(n2)
-                if (w, n2 if home else n2 + 1) in wc.checked and (w, n2 if home else n2 + 1) not in wc.prices
+                w
+                for w in range(n2)
+                if (w, n2 if home else n2 + 1) in wc.checked
+                and (w, n2 if home else n2 + 1) not in wc.prices
                 and (n2 if home else n2 + 1, w) not in wc.prices
             ]
             if not good:
@@ -136,11 +138,16 @@ class FleetCosts:
                 if self._inner.water.paths_inside(q0[None, :], q1[None, :])[0]:
                     mid, poses = float(dubins_length(q0, q1, self.r)), np.vstack([q0, q1])
                 else:
-                    mid, poses = self._inner.roadmap.route(q0, q1)
-                    if not math.isfinite(mid) or poses is None:
+                    mid, found = self._inner.roadmap.route(q0, q1)
+                    if not math.isfinite(mid) or found is None:
                         continue
+                    poses = found
                 w = good[j]
-                leg = float(transition_costs(wc.ends, np.array([w if home else n2 + 1]), np.array([n2 if home else w]))[0])
+                leg = float(
+                    transition_costs(
+                        wc.ends, np.array([w if home else n2 + 1]), np.array([n2 if home else w])
+                    )[0]
+                )
                 if mid + leg < best:
                     best = mid + leg
                     chain = np.vstack([poses, entry[n2]]) if home else np.vstack([exit_[n2 + 1], poses])
@@ -220,7 +227,9 @@ class FleetCosts:
         local[2 * self.n + 1] = 2 * m + 1
         return local
 
-    def solve(self, b: int, ids: Sequence[int], params: TourParams, initial: Sequence[Visit] | None = None) -> list[Visit]:
+    def solve(
+        self, b: int, ids: Sequence[int], params: TourParams, initial: Sequence[Visit] | None = None
+    ) -> list[Visit]:
         """Boat ``b``'s tour over passes ``ids``, with only transitions that stay in the water.
 
         The tour search (:func:`common.tour.solve_tour`) runs on the known costs; the tour's
@@ -237,10 +246,12 @@ class FleetCosts:
                 np.array([rv for _, rv in initial], dtype=bool),
                 0.0,
             )
-        visits: list[Visit] = list(initial) if warm is not None else []
+        visits: list[Visit] = list(initial) if initial is not None and warm is not None else []
         if warm is None:  # a cold start: check the candidate transitions first, as tour_water does
             ends, _ = self.sub_ends(b, ids)
-            glob = np.array([2 * g + d for g in ids for d in (0, 1)] + [2 * self.n, 2 * self.n + 1], dtype=np.int64)
+            glob = np.array(
+                [2 * g + d for g in ids for d in (0, 1)] + [2 * self.n, 2 * self.n + 1], dtype=np.int64
+            )
             nb = neighbour_lists(ends, params.neighbours)
             self.check(b, glob[np.repeat(np.arange(ends.n_nodes), nb.shape[1])], glob[nb.ravel()])
         for _ in range(_MAX_ROUNDS):

@@ -83,7 +83,9 @@ def _flip_run(run: list[Visit]) -> list[Visit]:
     return [(i, not rv) for i, rv in reversed(run)]
 
 
-def _removal(fc: FleetCosts, b: int, visits: list[Visit], run: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _removal(
+    fc: FleetCosts, b: int, visits: list[Visit], run: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """For every run (start s, length ``run``) of route ``b``: cost saved by removing it, its entry
     node, its exit node and the internal cost (passes + transitions inside)."""
     nodes = _nodes(fc, visits)  # 0: leave home, 2j+1 / 2j+2: entry / exit of pass j, last: home
@@ -110,7 +112,14 @@ def _gaps(fc: FleetCosts, b: int, visits: list[Visit]) -> tuple[np.ndarray, np.n
     return p, q, fc.cost(b, p, q)
 
 
-def _best_relocate(fc: FleetCosts, routes: list[list[Visit]], costs: list[float], L: int, p: MinMaxParams, tabu: set) -> _Move | None:
+def _best_relocate(
+    fc: FleetCosts,
+    routes: list[list[Visit]],
+    costs: list[float],
+    L: int,
+    p: MinMaxParams,
+    tabu: set[tuple[object, ...]],
+) -> _Move | None:
     best: _Move | None = None
     others = [o for o in range(len(routes)) if o != L]
     m = len(routes[L])
@@ -126,12 +135,23 @@ def _best_relocate(fc: FleetCosts, routes: list[list[Visit]], costs: list[float]
                 est = np.maximum(new_o, new_l[None, :])
                 g, s = np.unravel_index(int(np.argmin(est)), est.shape)
                 mv = _Move(float(est[g, s]), "relocate", o, int(s), run, int(g), 0, flip, False)
-                if mv.est_max < costs[L] - _EPS_M and (best is None or mv.est_max < best.est_max) and _key(mv) not in tabu:
+                if (
+                    mv.est_max < costs[L] - _EPS_M
+                    and (best is None or mv.est_max < best.est_max)
+                    and _key(mv) not in tabu
+                ):
                     best = mv
     return best
 
 
-def _best_swap(fc: FleetCosts, routes: list[list[Visit]], costs: list[float], L: int, p: MinMaxParams, tabu: set) -> _Move | None:
+def _best_swap(
+    fc: FleetCosts,
+    routes: list[list[Visit]],
+    costs: list[float],
+    L: int,
+    p: MinMaxParams,
+    tabu: set[tuple[object, ...]],
+) -> _Move | None:
     best: _Move | None = None
     for o in (o for o in range(len(routes)) if o != L and routes[o]):
         for run in range(1, min(p.max_swap, len(routes[L])) + 1):
@@ -160,15 +180,26 @@ def _best_swap(fc: FleetCosts, routes: list[list[Visit]], costs: list[float], L:
                 est = np.maximum(new_l, new_o)
                 i, j = np.unravel_index(int(np.argmin(est)), est.shape)
                 mv = _Move(
-                    float(est[i, j]), "swap", o, int(i), run, int(j), run_o,
-                    bool(ins_o_r[i, j] < ins_o_f[i, j]), bool(ins_l_r[i, j] < ins_l_f[i, j]),
+                    float(est[i, j]),
+                    "swap",
+                    o,
+                    int(i),
+                    run,
+                    int(j),
+                    run_o,
+                    bool(ins_o_r[i, j] < ins_o_f[i, j]),
+                    bool(ins_l_r[i, j] < ins_l_f[i, j]),
                 )
-                if mv.est_max < costs[L] - _EPS_M and (best is None or mv.est_max < best.est_max) and _key(mv) not in tabu:
+                if (
+                    mv.est_max < costs[L] - _EPS_M
+                    and (best is None or mv.est_max < best.est_max)
+                    and _key(mv) not in tabu
+                ):
                     best = mv
     return best
 
 
-def _key(mv: _Move) -> tuple:
+def _key(mv: _Move) -> tuple[object, ...]:
     return (mv.kind, mv.target, mv.i, mv.length, mv.gap, mv.length_o, mv.flip, mv.flip_o)
 
 
@@ -212,12 +243,19 @@ def minmax_search(
     routes = [list(r) for r in routes]
     costs = [fc.settle(b, r) for b, r in enumerate(routes)]
     tparams = TourParams(seed=params.seed, max_iterations=params.kicks)
-    tabu: set = set()
+    tabu: set[tuple[object, ...]] = set()
     while time.perf_counter() < t_end and len(routes) > 1:
         L = int(np.argmax(costs))
         if len(routes[L]) <= 1:
             break
-        cands = [m for m in (_best_relocate(fc, routes, costs, L, params, tabu), _best_swap(fc, routes, costs, L, params, tabu)) if m]
+        cands = [
+            m
+            for m in (
+                _best_relocate(fc, routes, costs, L, params, tabu),
+                _best_swap(fc, routes, costs, L, params, tabu),
+            )
+            if m
+        ]
         if not cands:
             break
         mv = min(cands, key=lambda m: m.est_max)

@@ -147,7 +147,7 @@ def _dp(start: np.ndarray, end: np.ndarray, leave: np.ndarray, back: np.ndarray)
             for i in range(b, j + 1):  # boat b takes positions i..j; boats 0..b-1 take 0..i-1
                 c = leave[b, i] - start[i] + tail
                 prev = best[b - 1, i - 1]
-                v = c if c > prev else prev
+                v = max(prev, c)
                 if v < v_best:
                     v_best, i_best = v, i
             best[b, j], arg[b, j] = v_best, i_best
@@ -213,7 +213,11 @@ def _checked_fhk(fc: FleetCosts, tour: Sequence[Visit]) -> Splitter:
         segments = fhk_cuts(legs)
         for b, (i, j) in enumerate(segments):
             if j > i:  # every end position boat b tried, and its first pass
-                fc.check(b, np.concatenate([[n2 + 1], first[i:j] ^ 1]), np.concatenate([[first[i]], np.full(j - i, n2)]))
+                fc.check(
+                    b,
+                    np.concatenate([[n2 + 1], first[i:j] ^ 1]),
+                    np.concatenate([[first[i]], np.full(j - i, n2)]),
+                )
         legs2 = tour_legs(fc, tour)
         return fhk_cuts(legs2)
 

@@ -215,9 +215,11 @@ def _run_plan(
 
     boat = Boat(footprint_m=footprint, turn_radius_m=radius, speed_mps=speed)
     params = PlanParams(seed=seed, time_limit_s=time_limit)
-    lonlats = [start_lonlat] if isinstance(start_lonlat[0], float) else list(start_lonlat)  # type: ignore[list-item]
+    lonlats: list[tuple[float, float, float]] = (
+        [start_lonlat] if isinstance(start_lonlat[0], float) else list(start_lonlat)  # type: ignore[list-item, arg-type]
+    )
     starts = []
-    for lon, lat, heading_deg in lonlats:  # type: ignore[misc]
+    for lon, lat, heading_deg in lonlats:
         x, y = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
         starts.append(Pose(float(x[0]), float(y[0]), compass_to_heading(heading_deg)))
     if fleet is None and len(starts) > 1:
@@ -297,9 +299,8 @@ def print_summary(plan: Plan, coverage: float, out: Path, png: Path | None) -> N
 
 
 def _write(plan: Plan, params: PlanParams, coverage: float, out: Path, png: Path | None) -> None:
-    from common.plan_geojson import plan_to_geojson
-
     from common.fleet import fleet_props
+    from common.plan_geojson import plan_to_geojson
 
     doc = plan_to_geojson(plan, fleet_props(plan), params=params, coverage=coverage)
     out.write_text(json.dumps(doc, allow_nan=False), encoding="utf-8")

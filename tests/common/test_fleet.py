@@ -70,7 +70,9 @@ def assert_fleet_valid(plan: Plan, starts: list[Pose]) -> None:
     assert stats.max_m == pytest.approx(max(stats.route_m))
 
 
-def verify(plan: Plan, out: Path, area_p: Path, nav_p: Path | None, footprint: float, radius: float, cov: float) -> None:
+def verify(
+    plan: Plan, out: Path, area_p: Path, nav_p: Path | None, footprint: float, radius: float, cov: float
+) -> None:
     """Write the GeoJSON and run the shared contract checker on it as a subprocess."""
     out.write_text(json.dumps(plan_to_geojson(plan, fleet_props(plan), params=FAST)), encoding="utf-8")
     cmd = [sys.executable, str(VERIFY), str(out), "--area", str(area_p), "--footprint", str(footprint),

@@ -41,7 +41,10 @@ def random_legs(n: int, k: int, seed: int) -> TourLegs:
     """Random positive legs: passes 5..50 m, links 1..20 m, depot legs 1..80 m per boat."""
     rng = np.random.default_rng(seed)
     return TourLegs(
-        rng.uniform(5, 50, n), rng.uniform(1, 20, n - 1), rng.uniform(1, 80, (k, n)), rng.uniform(1, 80, (k, n))
+        rng.uniform(5, 50, n),
+        rng.uniform(1, 20, n - 1),
+        rng.uniform(1, 80, (k, n)),
+        rng.uniform(1, 80, (k, n)),
     )
 
 
@@ -50,18 +53,20 @@ def brute_force_max(legs: TourLegs) -> float:
     best = np.inf
     for cuts in itertools.combinations(range(1, legs.n), legs.k - 1):
         bounds = [0, *cuts, legs.n]
-        segs = list(zip(bounds[:-1], bounds[1:]))
+        segs = list(itertools.pairwise(bounds))
         best = min(best, max(legs.costs(segs)))
     return best
 
 
-@pytest.mark.parametrize(("n", "k", "seed"), [(6, 2, 0), (7, 3, 1), (8, 4, 2), (9, 3, 3), (5, 5, 4), (6, 1, 5)])
+@pytest.mark.parametrize(
+    ("n", "k", "seed"), [(6, 2, 0), (7, 3, 1), (8, 4, 2), (9, 3, 3), (5, 5, 4), (6, 1, 5)]
+)
 def test_optimal_cuts_match_brute_force(n: int, k: int, seed: int) -> None:
     """The DP split's longest route equals the brute-force optimum, with every piece non-empty."""
     legs = random_legs(n, k, seed)
     segs = optimal_cuts(legs)
     assert all(j > i for i, j in segs) and segs[0][0] == 0 and segs[-1][1] == n
-    assert all(a[1] == b[0] for a, b in zip(segs, segs[1:]))
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(segs))
     assert max(legs.costs(segs)) == pytest.approx(brute_force_max(legs))
 
 

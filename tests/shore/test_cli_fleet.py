@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.shore.test_cli import VERIFY, assert_one_line_error, box_files, shore, start_arg  # noqa: F401
+from tests.shore.test_cli import VERIFY, assert_one_line_error, box_files, shore, start_arg
 
 __all__ = ["box_files"]  # the fixture, re-used
 
@@ -24,7 +24,7 @@ def test_fleet_plan_contract(box_files: tuple[Path, Path], tmp_path: Path) -> No
     assert "longest route" in result.stdout and "boat3" in result.stdout
     assert png.stat().st_size > 0
     doc = json.loads(out.read_text())
-    plan = [f for f in doc["features"] if f["properties"]["kind"] == "plan"][0]["properties"]
+    plan = next(f for f in doc["features"] if f["properties"]["kind"] == "plan")["properties"]
     assert plan["n_boats"] == 3 and plan["algorithm"] == "dcrc" and plan["utilisation"] == 1.0
     assert plan["lower_bound_m"] <= plan["max_route_m"]
     assert [b["boat"] for b in plan["boats"]] == ["boat1", "boat2", "boat3"]
