@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 from typing import Final
 
+# Must precede the pymavlink import: without it pymavlink loads MAVLink 1 and drops mission_type.
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 

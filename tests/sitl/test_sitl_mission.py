@@ -311,3 +311,31 @@ def test_guided_target_and_hold(gcs) -> None:
     assert g.set_mode(m, 4) == mavlink.MAV_RESULT_ACCEPTED
     time.sleep(0.5)  # 20 s simulated
     assert sim.state(1)["speed_mps"] == 0.0
+
+
+def test_partial_upload_and_legacy_requests(gcs) -> None:
+    """MISSION_WRITE_PARTIAL_LIST replaces items 2..3 only; legacy MISSION_REQUEST gets a float
+    MISSION_ITEM; a request past the end gets MAV_MISSION_INVALID_SEQUENCE."""
+    _sim, m = gcs()
+    items = g.mission(LAT, LON, SQUARE)
+    assert g.upload(m, items)[0] == mavlink.MAV_MISSION_ACCEPTED
+    new = {seq: g.item(seq, *g.offset(LAT, LON, -20.0 * seq, 5.0)) for seq in (2, 3)}
+    m.mav.mission_write_partial_list_send(m.target_system, m.target_component, 2, 3, 0)
+    ack = None
+    while ack is None:
+        msg = g.wait(m, ["MISSION_REQUEST_INT", "MISSION_ACK"], 2.0)
+        assert msg is not None
+        if msg.get_type() == "MISSION_ACK":
+            ack = msg
+        else:
+            it = new[msg.seq]
+            it.target_system, it.target_component = m.target_system, m.target_component
+            m.mav.send(it)
+    assert ack.type == mavlink.MAV_MISSION_ACCEPTED
+    back = g.download(m)
+    assert [b.x for b in back[1:]] == [items[1].x, new[2].x, new[3].x, items[4].x]
+    m.mav.mission_request_send(m.target_system, m.target_component, 2, 0)
+    legacy = g.wait(m, "MISSION_ITEM", 2.0)
+    assert legacy.seq == 2 and legacy.x == pytest.approx(new[2].x / 1e7, abs=1e-6)
+    m.mav.mission_request_int_send(m.target_system, m.target_component, 9, 0)
+    assert g.wait(m, "MISSION_ACK", 2.0).type == mavlink.MAV_MISSION_INVALID_SEQUENCE

@@ -143,6 +143,9 @@ def test_param_list_read_set(gcs) -> None:
     assert g.set_param(m, "WP_SPEED", -3.0) == pytest.approx(2.0)  # refused: the old value comes back
 
 
+ground_speeds: list[float] = []  # speed at each track point of the last _square_run
+
+
 def _square_run(m, sim) -> tuple[list[tuple[float, float]], list[float], list[float]]:
     """Run the 40 m square; return the track, VFR_HUD ground speeds and the distance to each waypoint
     at the moment it was reported reached."""
@@ -151,6 +154,7 @@ def _square_run(m, sim) -> tuple[list[tuple[float, float]], list[float], list[fl
     g.arm(m)
     g.set_mode(m, 10)
     track, speeds, reach_dist = [], [], []
+    ground_speeds.clear()
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and len(reach_dist) < len(pts):
         msg = g.wait(m, ["GLOBAL_POSITION_INT", "VFR_HUD", "MISSION_ITEM_REACHED"], 1.0)
@@ -158,6 +162,7 @@ def _square_run(m, sim) -> tuple[list[tuple[float, float]], list[float], list[fl
             continue
         if msg.get_type() == "GLOBAL_POSITION_INT":
             track.append(g.to_local(LAT, LON, msg.lat / 1e7, msg.lon / 1e7))
+            ground_speeds.append(math.hypot(msg.vx, msg.vy) / 100.0)
         elif msg.get_type() == "VFR_HUD":
             speeds.append(msg.groundspeed)
         else:
@@ -177,6 +182,42 @@ def test_params_change_behaviour(gcs) -> None:
     assert max(speeds) == pytest.approx(1.2, abs=0.05)
     assert g.min_turn_radius(track, 3.0) >= 0.9 * 12.0
     assert all(6.0 <= d <= 8.5 for d in reach)
+
+
+def _turn_demands(track: list[tuple[float, float]], speeds: list[float]) -> tuple[list[float], list[float]]:
+    """Yaw rates (rad/s) and lateral accelerations (m/s/s) along the track, from point triples >= 3 m apart."""
+    idx = [0]
+    for i in range(1, len(track)):
+        if math.dist(track[i], track[idx[-1]]) >= 3.0:
+            idx.append(i)
+    rates, accels = [], []
+    for a, b, c in zip(idx, idx[1:], idx[2:]):
+        radius = g.circumradius(track[a], track[b], track[c])
+        v = speeds[b]
+        rates.append(v / radius)
+        accels.append(v * v / radius)
+    return rates, accels
+
+
+def test_turn_rate_limit(gcs) -> None:
+    """ATC_STR_RAT_MAX 8 deg/s caps the yaw rate (v / R along the track), and turns reach that cap."""
+    sim, m = gcs()
+    assert g.set_param(m, "ATC_STR_RAT_MAX", 8.0) == pytest.approx(8.0)
+    track, _, _ = _square_run(m, sim)
+    rates, _ = _turn_demands(track, ground_speeds)
+    assert max(rates) <= 1.15 * math.radians(8.0)
+    assert max(rates) >= 0.7 * math.radians(8.0)
+
+
+def test_lateral_acceleration_limit(gcs) -> None:
+    """ATC_TURN_MAX_G 0.1 at WP_SPEED 3 caps v^2 / R at 0.98 m/s/s (a 9.2 m radius at full speed)."""
+    sim, m = gcs()
+    assert g.set_param(m, "ATC_TURN_MAX_G", 0.1) == pytest.approx(0.1)
+    assert g.set_param(m, "WP_SPEED", 3.0) == pytest.approx(3.0)
+    track, _, _ = _square_run(m, sim)
+    _, accels = _turn_demands(track, ground_speeds)
+    assert max(accels) <= 1.15 * 0.1 * 9.80665
+    assert max(accels) >= 0.7 * 0.1 * 9.80665
 
 
 def test_default_params_behaviour(gcs) -> None:
