@@ -1,0 +1,694 @@
+"""The boat's Zenoh side: presence, signed assignments and commands in; acks, telemetry, events out.
+
+The mission never depends on the link. ``BoatComms`` runs on its own background thread: if Zenoh
+is unreachable at start it keeps retrying; once connected it declares the liveliness token, its
+subscribers and queryables, fetches its current assignment from the shore queryable, republishes
+its last ack and its state, and flushes the events queued while offline (bounded, on disk in
+``state_dir``). Wiring::
+
+    comms = BoatComms(CommsConfig.from_agent_config(config), agent)
+    comms.start()
+    try:
+        agent.run(stop_event)
+    finally:
+        comms.close()          # closes the zenoh session: no exit hang
+
+Every assignment is checked, in order, for: a valid shore signature, a readable message, this
+fleet, this boat, a version newer than the running one, an expiry in the future, every waypoint
+inside the boat's geofence, and a turning radius no smaller than the boat's own. The first failure
+is acked as ``accepted=False`` with the reason ``"<code>: <detail>"`` and the boat carries on.
+
+Exception tree: none of its own; ``SignatureError`` and ``ProtocolError`` (both ``FlotillaError``,
+``ValueError``) are caught and turned into rejection reasons. Zenoh errors are logged and retried.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, Protocol
+
+import msgspec
+import zenoh
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PublicKey
+
+from common import protocol as proto
+from common import signing
+from common.zenoh_config import TlsOptions, build_config
+
+log = logging.getLogger(__name__)
+
+STATE_FILE = "comms_state.json"
+OUTBOX_FILE = "outbox.jsonl"
+STATE_VERSION = 1
+
+
+class AgentLike(Protocol):
+    """What comms needs of the boat agent (``agent.runner.Agent`` fits)."""
+
+    def accept(self, assignment: Any) -> Any:
+        """Take a validated assignment; returns an ack-like object (``accepted``, ``reason``)."""
+        ...
+
+    def command(self, action: str) -> Any:
+        """Run ``"pause"``, ``"resume"`` or ``"abort"``."""
+        ...
+
+    def snapshot(self) -> Any:
+        """The current state (a Telemetry-like object or dataclass)."""
+        ...
+
+    def events(self) -> list[Any]:
+        """The events raised since the previous call (drained)."""
+        ...
+
+
+@dataclasses.dataclass
+class CommsConfig:
+    """The boat's link settings.
+
+    ``geofence`` is a GeoJSON file (Polygon/MultiPolygon or a FeatureCollection of them, lon/lat);
+    ``min_turning_radius_m`` is the boat's own tightest turn.
+    """
+
+    fleet: str
+    boat: str
+    shore_public_key: str
+    state_dir: str
+    connect: list[str] = dataclasses.field(default_factory=list)
+    listen: list[str] = dataclasses.field(default_factory=list)
+    mode: str = "client"
+    geofence: str | None = None
+    min_turning_radius_m: float = 0.0
+    telemetry_hz: float = 2.0
+    lease_ms: int = 3000
+    max_queued_events: int = 1000
+    tls: TlsOptions | None = None
+    clock_skew_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        proto.key(self.fleet, self.boat, "ack")  # validates both names
+        if not self.telemetry_hz > 0:
+            raise ValueError(f"Expected telemetry_hz > 0, got {self.telemetry_hz!r}.")
+        if self.max_queued_events < 1:
+            raise ValueError(f"Expected max_queued_events >= 1, got {self.max_queued_events!r}.")
+        if not self.connect and not self.listen:
+            raise ValueError("Expected at least one zenoh endpoint in connect (e.g. 'tcp/10.0.0.1:7447').")
+
+    @classmethod
+    def from_agent_config(cls, config: Any, **overrides: Any) -> CommsConfig:
+        """Read an ``agent.config.AgentConfig``: ``boat_id``, ``fleet_id``, ``turning_radius_m``,
+        ``state_dir``, ``telemetry.rate_hz`` and the ``[zenoh]`` table; ``overrides`` win."""
+        z = config.zenoh
+        if not z.connect:
+            raise ValueError("Expected [zenoh] connect = ['tcp/SHORE:7447'] in the agent config to start comms.")
+        if not z.shore_public_key:
+            raise ValueError("Expected [zenoh] shore_public_key = 'PATH' (from 'shore keygen') in the agent config.")
+        kw: dict[str, Any] = dict(
+            fleet=config.fleet_id,
+            boat=config.boat_id,
+            shore_public_key=str(z.shore_public_key),
+            state_dir=str(config.state_dir),
+            connect=list(z.connect),
+            mode=z.mode,
+            geofence=str(z.geofence) if z.geofence else None,
+            min_turning_radius_m=float(config.turning_radius_m),
+            telemetry_hz=float(config.telemetry.rate_hz),
+        )
+        kw.update(overrides)
+        return cls(**kw)
+
+
+# ---------------------------------------------------------------- pure validation
+
+
+class _Header(msgspec.Struct):
+    """The assignment fields comms checks (the full message is decoded by common.assignment)."""
+
+    fleet: str
+    boat: str
+    version: int
+    expires_at: float
+    turning_radius_m: float
+    route: Any = None
+    issued_at: float = 0.0
+
+
+class Rejected(Exception):
+    """An assignment or command refused, with a reason for the ack."""
+
+    def __init__(self, code: str, detail: str, version: int = -1) -> None:
+        super().__init__(f"{code}: {detail}")
+        self.code, self.detail, self.version = code, detail, version
+
+
+def _points(obj: Any) -> Iterable[tuple[float, float]]:
+    """Every [x, y, ...] number pair inside a nested route structure (lists, dicts, GeoJSON)."""
+    if isinstance(obj, dict):
+        if "lon" in obj and "lat" in obj:
+            yield float(obj["lon"]), float(obj["lat"])
+            return
+        for v in obj.values():
+            yield from _points(v)
+    elif isinstance(obj, (list, tuple)):
+        if len(obj) >= 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in obj[:2]):
+            yield float(obj[0]), float(obj[1])
+        else:
+            for v in obj:
+                yield from _points(v)
+
+
+def load_geofence(path: str) -> Any:
+    """A shapely (Multi)Polygon from a GeoJSON file (geometry, Feature or FeatureCollection)."""
+    from shapely.geometry import shape
+    from shapely.ops import unary_union
+
+    doc = json.loads(Path(path).read_text())
+    if doc.get("type") == "FeatureCollection":
+        geoms = [shape(f["geometry"]) for f in doc["features"] if f.get("geometry")]
+    elif doc.get("type") == "Feature":
+        geoms = [shape(doc["geometry"])]
+    else:
+        geoms = [shape(doc)]
+    fence = unary_union([g for g in geoms if g.geom_type in ("Polygon", "MultiPolygon")])
+    if fence.is_empty:
+        raise ValueError(f"Expected a Polygon or MultiPolygon geofence in {path!r}.")
+    return fence
+
+
+def check_assignment(
+    envelope: bytes,
+    *,
+    public_key: Ed25519PublicKey,
+    fleet: str,
+    boat: str,
+    running_version: int,
+    running_digest: str,
+    geofence: Any,
+    min_turning_radius_m: float,
+    now: float,
+) -> tuple[str, _Header, str]:
+    """Verify a signed assignment; returns ``(payload, header, digest)`` or raises :class:`Rejected`.
+
+    ``digest`` is the SHA-256 of the payload: the same version with the same digest as the running
+    one is a harmless duplicate (raised as ``Rejected("duplicate", ...)``).
+    """
+    try:
+        payload = signing.verify(public_key, envelope)
+    except signing.SignatureError as error:
+        raise Rejected("bad signature", str(error)) from None
+    try:
+        head = msgspec.json.decode(payload, type=_Header)
+    except (msgspec.DecodeError, msgspec.ValidationError) as error:
+        raise Rejected("malformed", str(error)) from None
+    v = head.version
+    if head.fleet != fleet:
+        raise Rejected("foreign fleet", f"assignment for fleet {head.fleet!r}, this boat is in {fleet!r}", v)
+    if head.boat != boat:
+        raise Rejected("foreign boat", f"assignment for {head.boat!r}, this boat is {boat!r}", v)
+    digest = hashlib.sha256(payload.encode()).hexdigest()
+    if v == running_version and digest == running_digest:
+        raise Rejected("duplicate", f"version {v} is already running", v)
+    if v <= running_version:
+        raise Rejected("replay", f"version {v} is not newer than the running version {running_version}", v)
+    if head.expires_at <= now:
+        raise Rejected("expired", f"expired {now - head.expires_at:.1f} s ago (expires_at {head.expires_at})", v)
+    if head.turning_radius_m < min_turning_radius_m:
+        raise Rejected(
+            "turning radius",
+            f"{head.turning_radius_m} m is below this boat's minimum {min_turning_radius_m} m",
+            v,
+        )
+    if geofence is not None:
+        from shapely.geometry import Point
+
+        fence = geofence.buffer(1e-7)  # about 1 cm: points on the fence line are inside
+        for i, (x, y) in enumerate(_points(head.route)):
+            if not fence.covers(Point(x, y)):
+                raise Rejected("geofence", f"waypoint {i} ({x:.7f}, {y:.7f}) is outside the boat's geofence", v)
+    try:  # the full, strict decode of the colleague's Assignment type, when it exists
+        from common import assignment as amod
+    except ImportError:
+        pass
+    else:
+        try:
+            amod.decode(payload.encode())
+        except Exception as error:  # noqa: BLE001 - any decode failure is a malformed message
+            raise Rejected("malformed", str(error), v) from None
+    return payload, head, digest
+
+
+def check_command(
+    envelope: bytes, *, public_key: Ed25519PublicKey, fleet: str, boat: str, last_seq: int, now: float
+) -> proto.Command:
+    """Verify a signed command; returns it or raises :class:`Rejected`."""
+    try:
+        payload = signing.verify(public_key, envelope)
+    except signing.SignatureError as error:
+        raise Rejected("bad signature", str(error)) from None
+    try:
+        cmd = proto.decode(payload, proto.Command)
+    except proto.ProtocolError as error:
+        raise Rejected("malformed", str(error)) from None
+    if cmd.fleet != fleet:
+        raise Rejected("foreign fleet", f"command for fleet {cmd.fleet!r}, this boat is in {fleet!r}")
+    if cmd.boat != boat:
+        raise Rejected("foreign boat", f"command for {cmd.boat!r}, this boat is {boat!r}")
+    if cmd.seq <= last_seq:
+        raise Rejected("replay", f"command seq {cmd.seq} is not newer than {last_seq}")
+    if cmd.expires_at <= now:
+        raise Rejected("expired", f"command expired {now - cmd.expires_at:.1f} s ago")
+    return cmd
+
+
+_TELEMETRY_FIELDS = {f.name for f in msgspec.structs.fields(proto.Telemetry)} - {"v", "fleet", "boat", "type"}
+
+
+def to_telemetry(fleet: str, boat: str, snap: Any) -> proto.Telemetry:
+    """Convert the agent's snapshot (protocol Telemetry, dataclass, dict or object) to Telemetry."""
+    if isinstance(snap, proto.Telemetry):
+        return snap
+    if dataclasses.is_dataclass(snap) and not isinstance(snap, type):
+        src: dict[str, Any] = dataclasses.asdict(snap)
+    elif isinstance(snap, dict):
+        src = dict(snap)
+    else:
+        src = {n: getattr(snap, n) for n in _TELEMETRY_FIELDS if hasattr(snap, n)}
+    aliases = {"heading": "heading_deg", "speed": "speed_mps", "cross_track_m": "xte_m", "xte": "xte_m",
+               "radius_m": "turning_radius_m", "time": "t"}
+    for a, b in aliases.items():
+        if a in src and b not in src:
+            src[b] = src[a]
+    kw = {k: src[k] for k in _TELEMETRY_FIELDS if k in src and k != "link"}
+    kw.setdefault("t", time.time())
+    return msgspec.convert(kw | {"fleet": fleet, "boat": boat}, proto.Telemetry, strict=False)
+
+
+# ---------------------------------------------------------------- disk state
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Outbox:
+    """Events waiting to be sent: bounded (oldest dropped first), mirrored to a JSON-lines file."""
+
+    def __init__(self, path: Path, limit: int) -> None:
+        self.path, self.limit, self.dropped = path, limit, 0
+        self._q: deque[bytes] = deque()
+        if path.exists():
+            for line in path.read_bytes().splitlines():
+                if line.strip():
+                    self._q.append(line)
+            while len(self._q) > limit:
+                self._q.popleft()
+                self.dropped += 1
+
+    def __len__(self) -> int:
+        return len(self._q)
+
+    def push(self, items: list[bytes]) -> None:
+        for item in items:
+            self._q.append(item)
+            if len(self._q) > self.limit:
+                self._q.popleft()
+                self.dropped += 1
+        self._save()
+
+    def peek(self) -> list[bytes]:
+        return list(self._q)
+
+    def pop(self, n: int) -> None:
+        for _ in range(min(n, len(self._q))):
+            self._q.popleft()
+        self._save()
+
+    def _save(self) -> None:
+        _atomic_write(self.path, b"".join(item + b"\n" for item in self._q))
+
+
+@dataclasses.dataclass
+class _State:
+    v: int = STATE_VERSION
+    version: int = -1
+    digest: str = ""
+    command_seq: int = 0
+    event_seq: int = 0
+    last_ack: str = ""
+
+
+def _load_state(path: Path) -> _State:
+    if not path.exists():
+        return _State()
+    raw = json.loads(path.read_text())
+    if raw.get("v", 0) > STATE_VERSION:
+        raise ValueError(f"{path} is comms state version {raw['v']}; this agent reads up to {STATE_VERSION}.")
+    return _State(**{k: raw[k] for k in raw if k in {f.name for f in dataclasses.fields(_State)}})
+
+
+# ---------------------------------------------------------------- the link
+
+
+class BoatComms:
+    """One boat's Zenoh link. ``start()`` returns at once; the link lives on a background thread."""
+
+    def __init__(
+        self,
+        config: CommsConfig,
+        agent: AgentLike,
+        *,
+        decode_assignment: Callable[[bytes], Any] | None = None,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.cfg, self.agent, self.clock = config, agent, clock
+        self._decode = decode_assignment
+        self._public = signing.load_public_key(config.shore_public_key)
+        self._fence = load_geofence(config.geofence) if config.geofence else None
+        self._dir = Path(config.state_dir)
+        self._dir.mkdir(parents=True, exist_ok=True)
+        self._state = _load_state(self._dir / STATE_FILE)
+        self.outbox = Outbox(self._dir / OUTBOX_FILE, config.max_queued_events)
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._session: zenoh.Session | None = None
+        self._entities: list[Any] = []
+        self._pubs: dict[str, Any] = {}
+        self._token: Any = None
+        self._online = False
+        self.reconnects = 0
+        self.rejections: list[str] = []
+        self._last_telemetry = b""
+
+    # -- public
+    @property
+    def online(self) -> bool:
+        return self._online
+
+    def key(self, topic: str) -> str:
+        return proto.key(self.cfg.fleet, self.cfg.boat, topic)
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name=f"comms-{self.cfg.boat}", daemon=True)
+        self._thread.start()
+
+    def close(self, timeout: float = 3.0) -> None:
+        """Stop the thread and close the session (call it in ``finally``)."""
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+        self._teardown()
+
+    # -- thread
+    def _run(self) -> None:
+        period = 1.0 / self.cfg.telemetry_hz
+        backoff = 0.2
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            if self._session is None:
+                try:
+                    self._open()
+                    backoff = 0.2
+                except Exception as error:  # noqa: BLE001 - the link layer logs and retries
+                    log.info("zenoh not reachable (%s); retrying in %.1f s", error, backoff)
+                    self._teardown()
+                    self._stop.wait(backoff)
+                    backoff = min(backoff * 2, 5.0)
+                    continue
+            try:
+                self._tick()
+            except Exception:  # noqa: BLE001 - one bad iteration must not stop the link
+                log.exception("comms tick failed; carrying on")
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay < 0:
+                next_tick, delay = time.monotonic(), 0.0
+            self._wake.wait(delay)
+            self._wake.clear()
+
+    def _open(self) -> None:
+        c = self.cfg
+        conf = build_config(c.mode, listen=c.listen, connect=c.connect, lease_ms=c.lease_ms, tls=c.tls)
+        session = zenoh.open(conf)
+        with self._lock:
+            self._session = session
+            self._token = session.liveliness().declare_token(self.key("alive"))  # keep the reference
+            self._entities = [
+                session.declare_subscriber(self.key("assignment"), self._on_assignment_sample),
+                session.declare_subscriber(self.key("command"), self._on_command_sample),
+                session.declare_queryable(self.key("telemetry"), self._on_state_query),
+                session.declare_queryable(self.key("ack"), self._on_state_query),
+                session.info.declare_transport_events_listener(self._on_transport),
+            ]
+            for topic in ("ack", "telemetry", "event"):
+                self._pubs[topic] = session.declare_publisher(
+                    self.key(topic),
+                    encoding=zenoh.Encoding.APPLICATION_JSON,
+                    congestion_control=(
+                        zenoh.CongestionControl.DROP if topic == "telemetry" else zenoh.CongestionControl.BLOCK
+                    ),
+                )
+        log.info("zenoh session open (%s %s)", c.mode, c.connect or c.listen)
+        self._connected()
+
+    def _connected(self) -> None:
+        """The link is (back) up: fetch the current assignment, republish state, flush events."""
+        session = self._session
+        if session is None:
+            return
+        self._online = bool(list(session.info.routers_zid()) or list(session.info.peers_zid()))
+        if not self._online:
+            return
+        try:
+            for reply in session.get(self.key("assignment"), timeout=2.0):
+                if reply.ok is not None:
+                    self._handle_assignment(reply.ok.payload.to_bytes())
+        except Exception:  # noqa: BLE001
+            log.exception("fetching the current assignment failed")
+        if self._state.last_ack:
+            self._put("ack", self._state.last_ack.encode())
+        self._publish_telemetry(force=True)
+        self._flush()
+
+    def _on_transport(self, event: Any) -> None:
+        if event.kind == zenoh.SampleKind.PUT:
+            self.reconnects += 1
+            threading.Thread(target=self._connected, daemon=True).start()
+        else:
+            session = self._session
+            self._online = bool(
+                session and (list(session.info.routers_zid()) or list(session.info.peers_zid()))
+            )
+
+    def _tick(self) -> None:
+        new = self.agent.events()
+        if new:
+            items = []
+            for e in new:
+                self._state.event_seq += 1
+                items.append(proto.encode(self._to_event(e, self._state.event_seq)))
+            self.outbox.push(items)
+            self._save_state()
+        session = self._session
+        if session is not None:
+            self._online = bool(list(session.info.routers_zid()) or list(session.info.peers_zid()))
+        self._publish_telemetry()
+        if self._online:
+            self._flush()
+
+    def _to_event(self, e: Any, seq: int) -> proto.Event:
+        if isinstance(e, proto.Event):
+            return msgspec.structs.replace(e, seq=seq, fleet=self.cfg.fleet, boat=self.cfg.boat)
+        src = dataclasses.asdict(e) if dataclasses.is_dataclass(e) and not isinstance(e, type) else (
+            dict(e) if isinstance(e, dict) else vars(e)
+        )
+        kind = str(src.get("kind", "fault"))
+        return proto.Event(
+            fleet=self.cfg.fleet,
+            boat=self.cfg.boat,
+            seq=seq,
+            t=float(src.get("t", src.get("time", self.clock()))),
+            kind=kind if kind in proto.EVENT_KINDS else "fault",
+            detail=str(src.get("detail", "" if kind in proto.EVENT_KINDS else f"unknown event kind {kind}")),
+            data={k: v for k, v in src.items() if k not in ("kind", "t", "time", "detail", "seq")},
+        )
+
+    def _flush(self) -> None:
+        with self._lock:
+            sent = 0
+            for item in self.outbox.peek():
+                if not self._online or not self._put("event", item):
+                    break
+                sent += 1
+            if sent:
+                self.outbox.pop(sent)
+
+    def _publish_telemetry(self, force: bool = False) -> None:
+        try:
+            tm = to_telemetry(self.cfg.fleet, self.cfg.boat, self.agent.snapshot())
+        except Exception:  # noqa: BLE001
+            log.exception("agent snapshot failed")
+            return
+        tm = msgspec.structs.replace(
+            tm,
+            link=proto.Link(online=self._online, reconnects=self.reconnects, queued_events=len(self.outbox)),
+        )
+        data = proto.encode(tm)
+        self._last_telemetry = data
+        self._put("telemetry", data)
+
+    def _put(self, topic: str, data: bytes) -> bool:
+        with self._lock:
+            pub = self._pubs.get(topic)
+            if pub is None:
+                return False
+            try:
+                pub.put(data)
+                return True
+            except Exception as error:  # noqa: BLE001
+                log.warning("put on %s failed: %s", topic, error)
+                return False
+
+    # -- callbacks (zenoh threads)
+    def _on_state_query(self, query: Any) -> None:
+        topic = str(query.key_expr).rsplit("/", 1)[-1]
+        data = self._last_telemetry if topic == "telemetry" else self._state.last_ack.encode()
+        if data:
+            query.reply(self.key(topic), data, encoding=zenoh.Encoding.APPLICATION_JSON)
+
+    def _on_assignment_sample(self, sample: Any) -> None:
+        try:
+            self._handle_assignment(sample.payload.to_bytes())
+        except Exception:  # noqa: BLE001
+            log.exception("assignment handling failed")
+
+    def _on_command_sample(self, sample: Any) -> None:
+        try:
+            self._handle_command(sample.payload.to_bytes())
+        except Exception:  # noqa: BLE001
+            log.exception("command handling failed")
+
+    def _handle_assignment(self, envelope: bytes) -> proto.Ack:
+        """Validate, hand to the agent, ack; never raises for a bad message."""
+        c = self.cfg
+        with self._lock:
+            try:
+                payload, head, digest = check_assignment(
+                    envelope,
+                    public_key=self._public,
+                    fleet=c.fleet,
+                    boat=c.boat,
+                    running_version=self._state.version,
+                    running_digest=self._state.digest,
+                    geofence=self._fence,
+                    min_turning_radius_m=c.min_turning_radius_m,
+                    now=self.clock(),
+                )
+            except Rejected as r:
+                if r.code == "duplicate" and self._state.last_ack:
+                    self._put("ack", self._state.last_ack.encode())
+                    return proto.decode(self._state.last_ack, proto.Ack)
+                ack = proto.Ack(fleet=c.fleet, boat=c.boat, version=r.version, accepted=False,
+                                reason=str(r), at=self.clock())
+                self.rejections.append(str(r))
+                log.warning("assignment rejected: %s", r)
+                self._put("ack", proto.encode(ack))
+                return ack
+            obj = self._decode(payload.encode()) if self._decode else _decode_assignment(payload)
+            try:
+                result = self.agent.accept(obj)
+            except Exception as error:  # noqa: BLE001 - the agent refusing is a rejection
+                result = proto.Ack(fleet=c.fleet, boat=c.boat, version=head.version, accepted=False,
+                                   reason=f"agent: {error}")
+            accepted = bool(getattr(result, "accepted", True))
+            reason = str(getattr(result, "reason", "") or "")
+            ack = proto.Ack(fleet=c.fleet, boat=c.boat, version=head.version, accepted=accepted,
+                            reason=reason if accepted or reason.startswith("agent") else f"agent: {reason}",
+                            at=self.clock())
+            data = proto.encode(ack)
+            if accepted:
+                self._state.version, self._state.digest = head.version, digest
+                self._state.last_ack = data.decode()
+                self._save_state()
+            self._put("ack", data)
+            return ack
+
+    def _handle_command(self, envelope: bytes) -> None:
+        c = self.cfg
+        with self._lock:
+            try:
+                cmd = check_command(envelope, public_key=self._public, fleet=c.fleet, boat=c.boat,
+                                    last_seq=self._state.command_seq, now=self.clock())
+            except Rejected as r:
+                log.warning("command rejected: %s", r)
+                self.rejections.append(str(r))
+                self._state.event_seq += 1
+                ev = proto.Event(fleet=c.fleet, boat=c.boat, seq=self._state.event_seq, t=self.clock(),
+                                 kind="rejected", detail=f"command {r}")
+                self.outbox.push([proto.encode(ev)])
+                self._save_state()
+                self._wake.set()
+                return
+            self._state.command_seq = cmd.seq
+            self._save_state()
+        self.agent.command(cmd.action)
+        self._wake.set()
+
+    def _save_state(self) -> None:
+        _atomic_write(self._dir / STATE_FILE, json.dumps(dataclasses.asdict(self._state)).encode())
+
+    def _teardown(self) -> None:
+        with self._lock:
+            session, self._session = self._session, None
+            entities, self._entities = self._entities, []
+            pubs, self._pubs = self._pubs, {}
+            token, self._token = self._token, None
+            self._online = False
+        for e in [*entities, *pubs.values(), token]:
+            try:
+                if e is not None:
+                    e.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        if session is not None:
+            try:
+                session.close()
+            except Exception:  # noqa: BLE001
+                log.exception("closing the zenoh session failed")
+
+
+def _decode_assignment(payload: str) -> Any:
+    try:
+        from common import assignment as amod
+    except ImportError:
+        return json.loads(payload)
+    return amod.decode(payload.encode())
+
+
+__all__ = [
+    "AgentLike",
+    "BoatComms",
+    "CommsConfig",
+    "Outbox",
+    "Rejected",
+    "check_assignment",
+    "check_command",
+    "load_geofence",
+    "to_telemetry",
+]

@@ -1,0 +1,301 @@
+"""The shore's Zenoh side: an in-process router, signed assignments and commands, the fleet's state.
+
+``ShoreComms`` opens one session (``mode: "router"`` by default, listening on the fleet file's
+endpoint) and declares:
+
+* a queryable on ``flotilla/<fleet>/*/assignment`` that serves each boat its current signed
+  assignment (for boats that start late or restart);
+* subscribers on ``*/ack``, ``*/telemetry`` and ``*/event`` and a liveliness subscriber on
+  ``*/alive`` (with history), which keep :class:`BoatState` per boat;
+* at start, a ``get`` of ``*/telemetry`` and ``*/ack`` answered by the boats' own queryables, so a
+  restarted shore learns the fleet state back (boats also republish on reconnect).
+
+Assignments are put with ``CongestionControl.BLOCK`` and re-put every ``resend_s`` until the boat
+acks that version (the first put before a match can be lost; the boat ignores duplicates).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import msgspec
+import zenoh
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
+
+from common import protocol as proto
+from common import signing
+from common.exceptions import FlotillaError
+from common.zenoh_config import TlsOptions, build_config
+
+log = logging.getLogger(__name__)
+
+
+class LinkTimeout(FlotillaError, TimeoutError):
+    """The fleet did not answer in time (no ack, no match)."""
+
+
+class AssignmentRejected(FlotillaError, RuntimeError):
+    """At least one boat rejected its assignment."""
+
+
+@dataclasses.dataclass
+class BoatState:
+    """What the shore knows of one boat."""
+
+    boat: str
+    alive: bool = False
+    last_seen: float | None = None  # shore clock, Unix seconds
+    telemetry: proto.Telemetry | None = None
+    ack: proto.Ack | None = None
+    events: deque[proto.Event] = dataclasses.field(default_factory=lambda: deque(maxlen=50))
+    telemetry_count: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "boat": self.boat,
+            "alive": self.alive,
+            "last_seen": self.last_seen,
+            "telemetry": msgspec.to_builtins(self.telemetry) if self.telemetry else None,
+            "ack": msgspec.to_builtins(self.ack) if self.ack else None,
+            "events": [msgspec.to_builtins(e) for e in self.events],
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class AssignResult:
+    """The outcome per boat of :meth:`ShoreComms.assign`."""
+
+    boat: str
+    version: int
+    accepted: bool | None  # None: no ack before the timeout
+    reason: str
+
+
+class ShoreComms:
+    """The shore's single Zenoh session for one fleet."""
+
+    def __init__(
+        self,
+        fleet: str,
+        *,
+        private_key: Ed25519PrivateKey | None,
+        listen: Sequence[str] = (),
+        connect: Sequence[str] = (),
+        mode: str = "router",
+        lease_ms: int = 3000,
+        tls: TlsOptions | None = None,
+        acl: Mapping[str, Any] | None = None,
+        learn_timeout_s: float = 1.0,
+    ) -> None:
+        proto.key(fleet, "*", "ack")
+        self.fleet, self._key = fleet, private_key
+        self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)
+        self.boats: dict[str, BoatState] = {}
+        self._current: dict[str, bytes] = {}
+        self.bad_messages = 0
+        conf = build_config(mode, listen=listen, connect=connect, lease_ms=lease_ms, tls=tls, acl=acl)
+        try:
+            self.session = zenoh.open(conf)
+        except zenoh.ZError as error:
+            raise LinkTimeout(f"cannot open the shore zenoh session on {list(listen) or list(connect)}: {error}") from error
+        k = lambda topic: proto.key(fleet, "*", topic)  # noqa: E731
+        s = self.session
+        self._entities: list[Any] = [
+            s.declare_queryable(k("assignment"), self._on_assignment_query, complete=True),
+            s.declare_subscriber(k("ack"), self._on_sample),
+            s.declare_subscriber(k("telemetry"), self._on_sample),
+            s.declare_subscriber(k("event"), self._on_sample),
+            s.liveliness().declare_subscriber(k("alive"), self._on_alive, history=True),
+        ]
+        self._pubs: dict[str, Any] = {}
+        self.learn(learn_timeout_s)
+
+    # -- state
+    def _boat(self, boat: str) -> BoatState:
+        st = self.boats.get(boat)
+        if st is None:
+            st = self.boats[boat] = BoatState(boat)
+        return st
+
+    def learn(self, timeout_s: float = 1.0) -> None:
+        """Ask every boat for its latest telemetry and ack (a restarted shore's first step)."""
+        for topic in ("telemetry", "ack"):
+            try:
+                for reply in self.session.get(proto.key(self.fleet, "*", topic), timeout=timeout_s):
+                    if reply.ok is not None:
+                        self._ingest(str(reply.ok.key_expr), reply.ok.payload.to_bytes())
+            except zenoh.ZError as error:
+                log.warning("learning %s from the fleet failed: %s", topic, error)
+
+    def _on_sample(self, sample: Any) -> None:
+        self._ingest(str(sample.key_expr), sample.payload.to_bytes())
+
+    def _ingest(self, key_expr: str, data: bytes) -> None:
+        try:
+            fleet, boat, topic = proto.parse_key(key_expr)
+            cls = {"ack": proto.Ack, "telemetry": proto.Telemetry, "event": proto.Event}[topic]
+            msg: Any = proto.decode(data, cls)
+            if msg.boat != boat or msg.fleet != fleet:
+                raise proto.ProtocolError(f"{topic} on {key_expr} claims to be from {msg.fleet}/{msg.boat}")
+        except (proto.ProtocolError, KeyError, ValueError) as error:
+            self.bad_messages += 1
+            log.warning("dropped a bad message on %s: %s", key_expr, error)
+            return
+        with self._changed:
+            st = self._boat(boat)
+            st.last_seen = time.time()
+            if topic == "ack":
+                st.ack = msg
+            elif topic == "telemetry":
+                st.telemetry = msg
+                st.telemetry_count += 1
+            else:
+                st.events.append(msg)
+            self._changed.notify_all()
+
+    def _on_alive(self, sample: Any) -> None:
+        try:
+            _, boat, _ = proto.parse_key(str(sample.key_expr))
+        except proto.ProtocolError:
+            return
+        with self._changed:
+            st = self._boat(boat)
+            st.alive = sample.kind == zenoh.SampleKind.PUT
+            st.last_seen = time.time()
+            self._changed.notify_all()
+
+    def _on_assignment_query(self, query: Any) -> None:
+        try:
+            _, boat, _ = proto.parse_key(str(query.key_expr))
+        except proto.ProtocolError:
+            return
+        with self._lock:
+            env = self._current.get(boat)
+        if env is not None:
+            query.reply(proto.key(self.fleet, boat, "assignment"), env, encoding=zenoh.Encoding.APPLICATION_JSON)
+
+    def snapshot(self) -> list[BoatState]:
+        with self._lock:
+            return [dataclasses.replace(st, events=deque(st.events, maxlen=50)) for st in self.boats.values()]
+
+    # -- sending
+    def _publisher(self, boat: str, topic: str) -> Any:
+        k = proto.key(self.fleet, boat, topic)
+        pub = self._pubs.get(k)
+        if pub is None:
+            pub = self._pubs[k] = self.session.declare_publisher(
+                k, encoding=zenoh.Encoding.APPLICATION_JSON, congestion_control=zenoh.CongestionControl.BLOCK
+            )
+        return pub
+
+    def _sign(self, payload: bytes) -> bytes:
+        if self._key is None:
+            raise FlotillaError("this shore session has no signing key (see 'shore keygen')")
+        return signing.sign(self._key, payload)
+
+    def publish_assignment(self, boat: str, payload: bytes) -> bytes:
+        """Sign ``payload`` (the assignment JSON), keep it for the queryable, put it; returns the envelope."""
+        env = self._sign(payload)
+        with self._lock:
+            self._current[boat] = env
+        self._publisher(boat, "assignment").put(env)
+        return env
+
+    def assign(
+        self,
+        payloads: Mapping[str, tuple[int, bytes]],
+        *,
+        timeout_s: float = 30.0,
+        resend_s: float = 1.0,
+        progress: Callable[[str, str], None] | None = None,
+    ) -> list[AssignResult]:
+        """Publish each boat's ``(version, payload)`` and wait for every ack of that version.
+
+        Returns one :class:`AssignResult` per boat (``accepted`` None if no ack came in time).
+        """
+        say = progress or (lambda _b, _m: None)
+        for boat, (version, payload) in payloads.items():
+            with self._lock:
+                old = self._boat(boat).ack
+            self.publish_assignment(boat, payload)
+            say(boat, f"published version {version}" + (f" (was {old.version})" if old else ""))
+        deadline = time.monotonic() + timeout_s
+        done: dict[str, AssignResult] = {}
+        last_put = time.monotonic()
+        while len(done) < len(payloads):
+            with self._changed:
+                for boat, (version, _) in payloads.items():
+                    ack = self._boat(boat).ack
+                    if boat not in done and ack is not None and ack.version == version:
+                        done[boat] = AssignResult(boat, version, ack.accepted, ack.reason)
+                        say(boat, "accepted" if ack.accepted else f"REJECTED: {ack.reason}")
+                if len(done) == len(payloads):
+                    break
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                self._changed.wait(min(left, resend_s, 0.1))
+            if time.monotonic() - last_put >= resend_s:
+                last_put = time.monotonic()
+                for boat in payloads:
+                    if boat not in done:
+                        with self._lock:
+                            env = self._current[boat]
+                        self._publisher(boat, "assignment").put(env)
+        for boat, (version, _) in payloads.items():
+            if boat not in done:
+                done[boat] = AssignResult(boat, version, None, f"no ack within {timeout_s:g} s")
+                say(boat, f"TIMEOUT: no ack within {timeout_s:g} s")
+        return [done[b] for b in payloads]
+
+    def command(self, boat: str, action: str, ttl_s: float = 30.0) -> proto.Command:
+        """Sign and put a command; waits up to 2 s for the boat's subscriber to match."""
+        now = time.time()
+        cmd = proto.Command(fleet=self.fleet, boat=boat, action=action,  # type: ignore[arg-type]
+                            seq=time.time_ns(), issued_at=now, expires_at=now + ttl_s)
+        if action not in proto.COMMAND_ACTIONS:
+            raise ValueError(f"Expected a command in {proto.COMMAND_ACTIONS}, got {action!r}.")
+        pub = self._publisher(boat, "command")
+        end = time.monotonic() + 2.0
+        while not pub.matching_status.matching and time.monotonic() < end:
+            time.sleep(0.01)
+        if not pub.matching_status.matching:
+            raise LinkTimeout(f"{boat} is not listening for commands (not connected?)")
+        pub.put(self._sign(proto.encode(cmd)))
+        return cmd
+
+    def wait(self, predicate: Callable[[dict[str, BoatState]], bool], timeout_s: float) -> bool:
+        """Block until ``predicate(boats)`` holds or the timeout passes."""
+        end = time.monotonic() + timeout_s
+        with self._changed:
+            while not predicate(self.boats):
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._changed.wait(left)
+            return True
+
+    def close(self) -> None:
+        for e in [*self._entities, *self._pubs.values()]:
+            try:
+                e.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        self._entities, self._pubs = [], {}
+        self.session.close()
+
+    def __enter__(self) -> ShoreComms:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+__all__ = ["AssignResult", "AssignmentRejected", "BoatState", "LinkTimeout", "ShoreComms"]

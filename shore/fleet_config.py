@@ -1,0 +1,148 @@
+"""The fleet file (TOML): boats, their start poses and limits, the Zenoh endpoints, the key paths.
+
+See ``shore/fleet.example.toml``. Every key has a default except the boats' start poses (needed only
+to plan). ``FleetConfig.boats_for(k)`` gives the first ``k`` boats of the file, adding
+``boat<i>`` with the defaults where the file names fewer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from common.exceptions import InputError
+from common.protocol import key as _key
+
+
+class FleetConfigError(InputError):
+    """A fleet file that is unreadable or has a bad value."""
+
+
+@dataclasses.dataclass(frozen=True)
+class BoatEntry:
+    """One boat: id, start pose (lon, lat degrees, compass heading degrees) and limits."""
+
+    id: str
+    start: tuple[float, float, float] | None = None
+    turning_radius_m: float = 6.0
+    speed_mps: float = 2.0
+
+    def __post_init__(self) -> None:
+        try:
+            _key("fleet", self.id, "ack")
+        except ValueError as error:
+            raise FleetConfigError(f"boat id: {error}") from None
+        for name in ("turning_radius_m", "speed_mps"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise FleetConfigError(f"Expected boats.{self.id}.{name} > 0, got {v!r}.")
+        if self.start is not None:
+            if len(self.start) not in (2, 3):
+                raise FleetConfigError(f"Expected boats.{self.id}.start = [lon, lat, heading_deg], got {self.start!r}.")
+            s = tuple(float(x) for x in self.start)
+            object.__setattr__(self, "start", (s[0], s[1], s[2] if len(s) == 3 else 0.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class FleetConfig:
+    """The whole fleet file (paths relative to the file's directory are resolved)."""
+
+    fleet: str = "flotilla"
+    boats: tuple[BoatEntry, ...] = ()
+    listen: tuple[str, ...] = ("tcp/0.0.0.0:7447",)
+    connect: tuple[str, ...] = ()
+    mode: str = "router"
+    lease_ms: int = 3000
+    private_key: str = "keys/shore.key"
+    public_key: str = "keys/shore.pub"
+    footprint_m: float = 10.0
+    turning_radius_m: float = 6.0
+    speed_mps: float = 2.0
+    ttl_s: float = 24 * 3600.0
+    tls_root_ca: str | None = None
+    tls_certificate: str | None = None
+    tls_private_key: str | None = None
+    acl: bool = False
+
+    def __post_init__(self) -> None:
+        try:
+            _key(self.fleet, "x", "ack")
+        except ValueError as error:
+            raise FleetConfigError(f"fleet: {error}") from None
+        if self.mode not in ("router", "peer", "client"):
+            raise FleetConfigError(f"Expected zenoh.mode 'router', 'peer' or 'client', got {self.mode!r}.")
+        if self.lease_ms <= 0 or self.ttl_s <= 0:
+            raise FleetConfigError("Expected zenoh.lease_ms > 0 and ttl_s > 0.")
+
+    def boats_for(self, k: int) -> list[BoatEntry]:
+        """The first ``k`` boats; ``boat<i>`` with the fleet defaults for any the file lacks."""
+        if k < 1:
+            raise FleetConfigError(f"Expected --fleet K >= 1, got {k}.")
+        out = list(self.boats[:k])
+        taken = {b.id for b in out}
+        i = 1
+        while len(out) < k:
+            name = f"boat{i}"
+            i += 1
+            if name not in taken:
+                out.append(BoatEntry(name, None, self.turning_radius_m, self.speed_mps))
+        return out
+
+    @classmethod
+    def from_file(cls, path: str | Path | None) -> FleetConfig:
+        """Read a fleet TOML; ``None`` gives the defaults. Missing keys fall back to the defaults."""
+        if path is None:
+            return cls()
+        path = Path(path)
+        try:
+            raw = tomllib.loads(path.read_text())
+        except (OSError, tomllib.TOMLDecodeError) as error:
+            raise FleetConfigError(f"cannot read fleet file {str(path)!r}: {error}") from None
+        base = path.parent
+
+        def rel(p: Any) -> str | None:
+            return None if p is None else str(p if Path(p).is_absolute() else base / p)
+
+        z = raw.get("zenoh", {})
+        keys = raw.get("keys", {})
+        tls = raw.get("tls", {})
+        d = raw.get("defaults", {})
+        defaults = cls()
+        r = float(d.get("turning_radius_m", defaults.turning_radius_m))
+        v = float(d.get("speed_mps", defaults.speed_mps))
+        try:
+            boats = tuple(
+                BoatEntry(
+                    str(b["id"]),
+                    tuple(b["start"]) if "start" in b else None,  # type: ignore[arg-type]
+                    float(b.get("turning_radius_m", r)),
+                    float(b.get("speed_mps", v)),
+                )
+                for b in raw.get("boats", [])
+            )
+        except KeyError as error:
+            raise FleetConfigError(f"{path}: every [[boats]] entry needs {error}") from None
+        return cls(
+            fleet=str(raw.get("fleet", defaults.fleet)),
+            boats=boats,
+            listen=tuple(z.get("listen", defaults.listen)),
+            connect=tuple(z.get("connect", defaults.connect)),
+            mode=str(z.get("mode", defaults.mode)),
+            lease_ms=int(z.get("lease_ms", defaults.lease_ms)),
+            private_key=rel(keys.get("private", defaults.private_key)) or "",
+            public_key=rel(keys.get("public", defaults.public_key)) or "",
+            footprint_m=float(d.get("footprint_m", defaults.footprint_m)),
+            turning_radius_m=r,
+            speed_mps=v,
+            ttl_s=float(d.get("ttl_s", defaults.ttl_s)),
+            tls_root_ca=rel(tls.get("root_ca")),
+            tls_certificate=rel(tls.get("certificate")),
+            tls_private_key=rel(tls.get("private_key")),
+            acl=bool(tls.get("acl", False)),
+        )
+
+
+__all__ = ["BoatEntry", "FleetConfig", "FleetConfigError"]
