@@ -1,0 +1,544 @@
+"""The agent core: takes an assignment, puts it on the autopilot, starts it and follows it to the end.
+
+Threads: ``run`` is the only one touching the link; ``accept``, ``command``, ``snapshot``, ``events``,
+``position_at`` and ``current_pass`` may be called from others (comms, sonar logger).
+
+Main loop (``run``): connect (backoff) → request streams → ``on_ready`` → repeat: adopt a newly
+accepted assignment; *sync* when needed; drain the link for ~0.1 s (progress from MISSION_CURRENT and
+MISSION_ITEM_REACHED); upload the next chunk when the boat nears the end of the current one; call
+``watchdog`` when the autopilot heartbeat is fresh. Errors of one iteration are logged and reported as
+``fault`` events; a lost link is reopened with backoff and followed by a sync.
+
+Sync (start, reconnect, restart after kill -9, autopilot reboot): download the mission and hash it.
+If it is the mission last sent (its hash is in the durable state, written before each upload), keep
+it: no upload. Otherwise upload the window starting at the first unfinished pass (the point before
+its start), download and compare. Then, if the autopilot is still armed in AUTO, just follow it (passes
+whose end item lies behind MISSION_CURRENT are done); otherwise set current to the first unfinished
+pass, AUTO, arm, MISSION_START, DO_CHANGE_SPEED.
+
+Chunks (capacity from the config, or learnt from MAV_MISSION_NO_SPACE by halving): when MISSION_CURRENT
+is within ``CHUNK_LEAD`` items of the chunk's end, the next window - starting at the waypoint the boat
+is heading to - is uploaded in AUTO (ArduPilot allows that), and MAV_CMD_DO_SET_MISSION_CURRENT points
+the autopilot at the same waypoint in the new numbering, so the boat does not stop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from common.assignment import Assignment, decode, encode
+
+from . import mission_protocol as proto
+from . import state as durable
+from .exceptions import AgentError, LinkError, LinkLost, MissionError, MissionMismatch, MissionRejected, StateError
+from .link import Link, mavlink
+from .mission_items import (
+    FENCE,
+    MIN_CAPACITY,
+    Mission,
+    MissionPlan,
+    build_plan,
+    fence_items,
+    is_last_window,
+    mission_hash,
+    window,
+)
+
+log = logging.getLogger(__name__)
+
+CHUNK_LEAD = 3  # upload the next chunk when the boat is this many items from the chunk's end
+COMMANDS = ("pause", "resume", "abort")
+EARTH_RADIUS_M = 6378137.0
+
+
+@dataclass(frozen=True)
+class Ack:
+    """The answer to ``accept``: accepted or not, why, and the version concerned."""
+
+    accepted: bool
+    reason: str
+    version: int
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened: ``kind`` in started, pass_done, chunk, fault, finished, link_lost,
+    link_up, rejected, command; ``t`` unix seconds; ``detail`` plain data."""
+
+    kind: str
+    t: float
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One status report of the boat (units in the names; None when not known yet)."""
+
+    lat: float | None
+    lon: float | None
+    heading_deg: float | None
+    speed_mps: float | None
+    mode: str | None
+    armed: bool
+    passes_done: int
+    passes_total: int
+    cross_track_m: float | None
+    radius_m: float | None
+    sonar: dict[str, int]
+    link_ok: bool
+    last_heartbeat_age_s: float | None
+    version: int
+    finished: bool = False
+    fault: str = ""
+
+
+def _hold() -> None:
+    return None
+
+
+class Agent:
+    """The boat agent.
+
+    Parameters
+    ----------
+    config
+        An ``agent.config.AgentConfig``.
+    link
+        The MAVLink link (default: built from ``config.mavlink``).
+    watchdog
+        Called once per healthy main-loop iteration (systemd WATCHDOG=1).
+    on_ready
+        Called once the autopilot link is first up (systemd READY=1).
+    wp_radius_m
+        The autopilot's WP_RADIUS used to thin turns, metres.
+    clock
+        Unix time source (tests).
+    """
+
+    def __init__(
+        self,
+        config: Any,
+        link: Link | None = None,
+        watchdog: Callable[[], Any] | None = None,
+        on_ready: Callable[[], Any] | None = None,
+        wp_radius_m: float = 2.0,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.config = config
+        mc = config.mavlink
+        self.link = link or Link(mc.connection, mc.baud, mc.source_system, mc.source_component, mc.heartbeat_timeout_s)
+        self.link.on_message = self._on_message
+        self.watchdog = watchdog or _hold
+        self.on_ready = on_ready or _hold
+        self.wp_radius_m = wp_radius_m
+        self.clock = clock
+        self.sonar: Any = None
+        self.capacity: int | None = mc.mission_capacity
+        self._lock = threading.RLock()
+        self._pending: Assignment | None = None
+        self._commands: deque[str] = deque()
+        self._events: deque[Event] = deque(maxlen=1000)
+        self._positions: deque[tuple[float, float, float]] = deque(maxlen=1200)
+        self._pos: dict[str, float] = {}
+        self._cur_seq = -1
+        self._tracking = False
+        self._synced = False
+        self._fault = ""
+        self.assignment: Assignment | None = None
+        self.plan: MissionPlan | None = None
+        self.mission: Mission | None = None
+        self.uploads = 0
+        self.upload_s: list[float] = []
+        self.loop_errors = 0
+        self.state = durable.StateV1()
+        self._load_state()
+
+    # ----------------------------------------------------------------- durable state
+    def _load_state(self) -> None:
+        try:
+            loaded = durable.load(self.config.state_dir)
+        except StateError as error:
+            if "newer" in str(error):
+                raise
+            log.error("state in %s unusable (%s); starting without an assignment", self.config.state_dir, error)
+            return
+        if loaded is None or loaded.assignment is None:
+            self.state = loaded or durable.StateV1()
+            return
+        self.state = loaded
+        self.assignment = decode(loaded.assignment.encode())
+        self.plan = build_plan(self.assignment, self.wp_radius_m)
+        log.info(
+            "resuming assignment v%d from state: %d/%d passes done",
+            loaded.version, loaded.passes_done, len(self.plan.pass_order),
+        )  # fmt: skip
+
+    def _save(self, **changes: Any) -> None:
+        with self._lock:
+            self.state = replace(self.state, **changes)
+            durable.save(self.config.state_dir, self.state)
+
+    def _event(self, kind: str, **detail: Any) -> None:
+        log.info("event %s %s", kind, detail)
+        with self._lock:
+            self._events.append(Event(kind, self.clock(), detail))
+
+    # ----------------------------------------------------------------- public API (any thread)
+    def accept(self, assignment: Assignment) -> Ack:
+        """Check an assignment against this boat and queue it for the main loop.
+
+        Rejected: another boat or fleet, a version not newer than the running one, expired, or a
+        turning radius below the boat's own (``config.turning_radius_m``).
+        """
+        c = self.config
+        with self._lock:
+            running = max(self.state.version, self._pending.version if self._pending else -1)
+        reason = ""
+        if assignment.boat != c.boat_id:
+            reason = f"assignment is for boat {assignment.boat!r}, this is {c.boat_id!r}"
+        elif assignment.fleet != c.fleet_id:
+            reason = f"assignment is for fleet {assignment.fleet!r}, this boat is in {c.fleet_id!r}"
+        elif assignment.version <= running:
+            reason = f"version {assignment.version} is not newer than the running version {running}"
+        elif assignment.expires_at <= self.clock():
+            reason = f"assignment expired at {assignment.expires_at:.0f} (now {self.clock():.0f})"
+        elif assignment.turning_radius_m < c.turning_radius_m - 1e-9:
+            reason = (
+                f"turning radius {assignment.turning_radius_m} m is below this boat's "
+                f"{c.turning_radius_m} m"
+            )
+        if reason:
+            self._event("rejected", version=assignment.version, reason=reason)
+            return Ack(False, reason, assignment.version)
+        try:
+            build_plan(assignment, self.wp_radius_m)
+        except ValueError as error:
+            self._event("rejected", version=assignment.version, reason=str(error))
+            return Ack(False, str(error), assignment.version)
+        with self._lock:
+            self._pending = assignment
+        return Ack(True, "accepted", assignment.version)
+
+    def command(self, name: str) -> None:
+        """Queue ``pause`` (HOLD), ``resume`` (AUTO) or ``abort`` (RTL)."""
+        if name not in COMMANDS:
+            raise ValueError(f"Unknown command {name!r}; expected one of {', '.join(COMMANDS)}.")
+        with self._lock:
+            self._commands.append(name)
+
+    def events(self) -> list[Event]:
+        """Return and forget the events since the last call."""
+        with self._lock:
+            out = list(self._events)
+            self._events.clear()
+        return out
+
+    def position_at(self, t_monotonic: float) -> tuple[float, float] | None:
+        """Return (lat, lon) interpolated from GLOBAL_POSITION_INT at ``t_monotonic``; None if out of the
+        history (older than ~2 minutes, or more than 2 s after the last fix)."""
+        with self._lock:
+            hist = list(self._positions)
+        if not hist or t_monotonic < hist[0][0] or t_monotonic > hist[-1][0] + 2.0:
+            return None
+        for (t0, la0, lo0), (t1, la1, lo1) in zip(hist, hist[1:]):
+            if t0 <= t_monotonic <= t1:
+                f = (t_monotonic - t0) / (t1 - t0) if t1 > t0 else 0.0
+                return la0 + f * (la1 - la0), lo0 + f * (lo1 - lo0)
+        return hist[-1][1], hist[-1][2]
+
+    def current_pass(self) -> int | None:
+        """Return the id of the pass being sailed (between its start and end items), else None."""
+        with self._lock:
+            m, seq = self.mission, self._cur_seq
+            if m is None or not self._tracking or self.plan is None:
+                return None
+            wp = m.waypoint_of(seq)
+            if wp is None:
+                return None
+            w = self.plan.waypoints[wp]
+            return w.pass_id if w.pass_end else None
+
+    def snapshot(self) -> Telemetry:
+        """Return the current status."""
+        with self._lock:
+            pos = dict(self._pos)
+            total = len(self.plan.pass_order) if self.plan else 0
+            cross = self._cross_track()
+            sonar = self.sonar.counters() if self.sonar is not None else {}
+            return Telemetry(
+                pos.get("lat"), pos.get("lon"), pos.get("hdg"), pos.get("speed"),
+                self.link.mode, self.link.armed, self.state.passes_done, total, cross,
+                self.assignment.turning_radius_m if self.assignment else None, sonar, self.link.ok,
+                self.link.heartbeat_age_s if self.link.last_heartbeat is not None else None,
+                self.state.version, self.state.finished, self._fault,
+            )  # fmt: skip
+
+    # ----------------------------------------------------------------- telemetry
+    def _cross_track(self) -> float | None:
+        m, plan = self.mission, self.plan
+        if m is None or plan is None or "lat" not in self._pos:
+            return None
+        wp = m.waypoint_of(self._cur_seq)
+        if wp is None or wp == 0:
+            return None
+        a, b = plan.waypoints[wp - 1], plan.waypoints[wp]
+        k = math.radians(1.0) * EARTH_RADIUS_M
+        c = math.cos(math.radians(a.lat))
+        bx, by = (b.lon - a.lon) * k * c, (b.lat - a.lat) * k
+        px, py = (self._pos["lon"] - a.lon) * k * c, (self._pos["lat"] - a.lat) * k
+        n = math.hypot(bx, by)
+        return abs(px * by - py * bx) / n if n > 1e-6 else math.hypot(px, py)
+
+    def _on_message(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "GLOBAL_POSITION_INT":
+            lat, lon = msg.lat / 1e7, msg.lon / 1e7
+            with self._lock:
+                self._positions.append((time.monotonic(), lat, lon))
+                self._pos.update(
+                    lat=lat, lon=lon, hdg=(msg.hdg / 100.0 if msg.hdg != 65535 else math.nan),
+                    speed=math.hypot(msg.vx, msg.vy) / 100.0,
+                )  # fmt: skip
+        elif kind == "MISSION_CURRENT":
+            self._cur_seq = int(msg.seq)
+            if self._tracking:
+                self._passed(int(msg.seq) - 1)
+                if getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE:
+                    self._maybe_finished(int(msg.seq))
+        elif kind == "MISSION_ITEM_REACHED" and self._tracking:
+            self._passed(int(msg.seq))
+            self._maybe_finished(int(msg.seq))
+
+    def _passed(self, seq: int) -> None:
+        """Every pass whose end item is at or before ``seq`` of the current mission is done."""
+        m, plan = self.mission, self.plan
+        if m is None or plan is None:
+            return
+        done = self.state.passes_done
+        while done < len(plan.pass_order):
+            end = m.seq_of(plan.pass_end[plan.pass_order[done]])
+            if end is None or end > seq:
+                break
+            done += 1
+            self._event("pass_done", pass_id=plan.pass_order[done - 1], passes_done=done, total=len(plan.pass_order))
+        if done != self.state.passes_done:
+            self._save(passes_done=done)
+
+    def _maybe_finished(self, seq: int) -> None:
+        m, plan = self.mission, self.plan
+        if m is None or plan is None or self.state.finished:
+            return
+        if is_last_window(plan, m) and seq >= m.last_seq:
+            self._passed(m.last_seq)
+            self._save(finished=True)
+            self._event("finished", passes_done=self.state.passes_done, version=self.state.version)
+
+    # ----------------------------------------------------------------- main loop
+    def run(self, stop: threading.Event) -> None:
+        """Run until ``stop`` is set (see the module docstring)."""
+        backoff = 0.2
+        while not stop.is_set():
+            try:
+                self.link.connect(timeout_s=5.0)
+                break
+            except LinkError as error:
+                log.warning("autopilot not reachable (%s); retrying in %.1f s", error, backoff)
+                self.link.close()
+                stop.wait(backoff)
+                backoff = min(backoff * 2, 5.0)
+        if stop.is_set():
+            return
+        self._request_streams()
+        self._event("link_up", connection=self.link.connection)
+        self.on_ready()
+        while not stop.is_set():
+            try:
+                self._iteration()
+                if self.link.ok:
+                    self.watchdog()
+            except LinkError as error:
+                self._link_lost(error, stop)
+            except MissionRejected as error:
+                self._fail(f"{type(error).__name__}: {error}")
+            except (AgentError, ValueError, KeyError, TypeError, AttributeError, OSError) as error:
+                self.loop_errors += 1
+                log.exception("agent iteration failed (version %s); continuing", self.state.version)
+                self._event("fault", error=f"{type(error).__name__}: {error}")
+                stop.wait(0.5)
+
+    def _fail(self, reason: str) -> None:
+        """The current assignment cannot be run on this autopilot: report it and stop retrying."""
+        log.error("assignment v%d failed: %s", self.state.version, reason)
+        self._fault = reason
+        self._synced = True
+        self._tracking = False
+        self._event("fault", error=reason, version=self.state.version)
+
+    def _link_lost(self, error: Exception, stop: threading.Event) -> None:
+        log.warning("link lost: %s", error)
+        self._event("link_lost", error=str(error))
+        self._tracking = False
+        if self.link.reopen(stop):
+            self._request_streams()
+            self._event("link_up", connection=self.link.connection, reconnects=self.link.reconnects)
+            if self.assignment is not None and not self._fault:
+                self._synced = False
+
+    def _request_streams(self) -> None:
+        t = self.config.telemetry
+        for msg_id, hz in (
+            (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, t.position_rate_hz),
+            (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, max(t.rate_hz, 1.0)),
+            (mavlink.MAVLINK_MSG_ID_VFR_HUD, t.rate_hz),
+            (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 1.0),
+        ):
+            try:
+                self.link.set_message_interval(msg_id, hz)
+            except AgentError as error:
+                if isinstance(error, LinkLost):
+                    raise
+                log.warning("stream %d at %.1f Hz not set: %s", msg_id, hz, error)
+
+    def _iteration(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, None
+            commands = list(self._commands)
+            self._commands.clear()
+        if pending is not None:
+            self._adopt(pending)
+        if self.assignment is not None and not self._synced and not self.state.finished:
+            self._sync()
+        for name in commands:
+            self._run_command(name)
+        deadline = time.monotonic() + 0.1
+        while (left := deadline - time.monotonic()) > 0:
+            self.link.recv(left)
+        if not self.link.ok:
+            raise LinkLost(f"no autopilot heartbeat for {self.link.heartbeat_age_s:.1f} s")
+        self._maybe_next_chunk()
+
+    def _adopt(self, assignment: Assignment) -> None:
+        self.assignment = assignment
+        self.plan = build_plan(assignment, self.wp_radius_m)
+        self.mission = None
+        self._fault = ""
+        self._tracking = False
+        self._save(
+            assignment=encode(assignment).decode(), version=assignment.version, passes_done=0,
+            turning_radius_m=assignment.turning_radius_m, mission_hash="", chunk_first=0, finished=False,
+        )  # fmt: skip
+        self._synced = False
+        self._event("accepted", version=assignment.version, passes=len(self.plan.pass_order))
+
+    def _run_command(self, name: str) -> None:
+        mode = {"pause": "HOLD", "resume": "AUTO", "abort": "RTL"}[name]
+        self.link.set_mode(mode)
+        self._event("command", name=name, mode=mode)
+
+    # ----------------------------------------------------------------- sync and upload
+    def _upload(self, mission: Mission) -> Mission:
+        """Upload ``mission`` (state first), shrinking the window on NO_SPACE; verify by download."""
+        assert self.plan is not None
+        while True:
+            self._save(mission_hash=mission.hash, chunk_first=mission.first)
+            try:
+                self.upload_s.append(proto.upload(self.link, mission.items))
+                self.uploads += 1
+                break
+            except MissionRejected as error:
+                if error.result != mavlink.MAV_MISSION_NO_SPACE or len(mission.items) <= MIN_CAPACITY:
+                    raise
+                self.capacity = max(MIN_CAPACITY, len(mission.items) // 2)
+                log.warning("autopilot has no space for %d items; chunks of %d", len(mission.items), self.capacity)
+                mission = window(self.plan, mission.first, self.capacity)
+        got = proto.download(self.link)
+        if mission_hash(got) != mission.hash:
+            raise MissionMismatch(f"Mission read back ({len(got)} items) differs from the {len(mission.items)} sent.")
+        return mission
+
+    def _sync(self) -> None:
+        assert self.plan is not None and self.assignment is not None
+        plan = self.plan
+        self._tracking = False
+        held = proto.download(self.link)
+        held_hash = mission_hash(held)
+        resume = plan.resume_index(self.state.passes_done)
+        if resume >= len(plan.waypoints):
+            self._save(finished=True)
+            self._synced = True
+            return
+        mission: Mission | None = None
+        if self.state.mission_hash and held_hash == self.state.mission_hash:
+            cand = window(plan, self.state.chunk_first, self.capacity)
+            if cand.hash == held_hash:
+                mission = cand
+                log.info("autopilot holds our mission (%d items): no upload", len(held))
+        if mission is None:
+            mission = self._upload(window(plan, resume, self.capacity))
+            if self.assignment.geofence:
+                proto.upload(self.link, fence_items(self.assignment.geofence), FENCE)
+        self.mission = mission
+        running = self.link.mode == "AUTO" and self.link.armed
+        if running:
+            cur = self.link.wait("MISSION_CURRENT", 2.5)
+            seq = int(cur.seq) if cur is not None else self._cur_seq
+            if mission.seq_of(resume) is not None and seq >= FIRST_SEQ:
+                self._tracking = True
+                self._passed(seq - 1)
+                self._synced = True
+                self._event("resumed", seq=seq, passes_done=self.state.passes_done)
+                return
+        target = mission.seq_of(plan.resume_index(self.state.passes_done))
+        if target is None:  # the held chunk does not contain the resume point: send the right one
+            self.mission = mission = self._upload(window(plan, plan.resume_index(self.state.passes_done), self.capacity))
+            target = FIRST_SEQ
+        self._start(mission, 1 if target == FIRST_SEQ else target)
+
+    def _start(self, mission: Mission, seq: int) -> None:
+        proto.set_current(self.link, seq)
+        self.link.set_mode("AUTO")
+        self.link.arm(True)
+        self.link.command_ok(mavlink.MAV_CMD_MISSION_START, seq, mission.last_seq, what="mission start")
+        self._set_speed()
+        self._cur_seq = max(seq, FIRST_SEQ)
+        self._tracking = True
+        self._synced = True
+        self._event("started", seq=seq, passes_done=self.state.passes_done, version=self.state.version)
+
+    def _set_speed(self) -> None:
+        assert self.assignment is not None
+        self.link.command_ok(
+            mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, self.assignment.speed_mps, -1, what="change speed"
+        )
+
+    def _maybe_next_chunk(self) -> None:
+        m, plan = self.mission, self.plan
+        if m is None or plan is None or not self._tracking or is_last_window(plan, m):
+            return
+        if self._cur_seq < m.last_seq - CHUNK_LEAD:
+            return
+        heading_to = m.waypoint_of(self._cur_seq)
+        if heading_to is None:
+            return
+        new = self._upload(window(plan, heading_to, self.capacity))
+        # Messages up to the ACK used the old numbering; point the autopilot at the same waypoint anew.
+        now_at = m.waypoint_of(max(self._cur_seq, FIRST_SEQ)) or heading_to
+        with self._lock:
+            self._tracking = False
+            self.mission = new
+        seq = new.seq_of(max(now_at, new.first)) or FIRST_SEQ
+        proto.set_current(self.link, seq)
+        self._set_speed()
+        self._cur_seq = seq
+        self._tracking = True
+        self._event("chunk", first=new.first, items=len(new.items), seq=seq)
+
+
+FIRST_SEQ = 2

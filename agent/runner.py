@@ -1,0 +1,103 @@
+"""Entry point of the agent process: build the ``Agent``, attach the sonar logger, run until stopped.
+
+``agent.cli run`` calls ``run_agent``; ``python -m agent.runner --config PATH [--assignment FILE]`` does
+the same without the CLI (SIGTERM/SIGINT stop it cleanly).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from common.assignment import decode
+from common.exceptions import FlotillaError
+
+from .mission import Agent
+
+log = logging.getLogger(__name__)
+
+
+def run_agent(
+    config: Any, assignment_path: str | Path | None = None, stop: threading.Event | None = None, notifier: Any = None
+) -> int:
+    """Run the agent until ``stop`` is set; return the exit code (0 on a clean stop).
+
+    Parameters
+    ----------
+    config
+        An ``agent.config.AgentConfig``.
+    assignment_path
+        An assignment file (JSON from ``common.assignment.encode``) to accept at start; one that is not
+        newer than the running assignment (e.g. after a restart) is logged and ignored.
+    stop
+        Set to stop; default a new event set by SIGTERM/SIGINT (when called from the main thread).
+    notifier
+        ``agent.notify.Notifier``: ``ready()`` once the link is up, ``watchdog()`` per healthy iteration.
+    """
+    if stop is None:
+        stop = threading.Event()
+        if threading.current_thread() is threading.main_thread():
+
+            def on_signal(signum: int, frame: FrameType | None) -> None:
+                stop.set()
+
+            signal.signal(signal.SIGTERM, on_signal)
+            signal.signal(signal.SIGINT, on_signal)
+    agent = Agent(
+        config,
+        watchdog=notifier.watchdog if notifier is not None else None,
+        on_ready=(lambda: notifier.ready("autopilot link up")) if notifier is not None else None,
+    )
+    if assignment_path is not None:
+        ack = agent.accept(decode(Path(assignment_path).read_bytes()))
+        log.log(logging.INFO if ack.accepted else logging.WARNING, "assignment v%d: %s", ack.version, ack.reason)
+    sonar = _attach_sonar(config, agent)
+    try:
+        agent.run(stop)
+    finally:
+        if sonar is not None:
+            sonar.stop()
+        agent.link.close()
+    return 0
+
+
+def _attach_sonar(config: Any, agent: Agent) -> Any:
+    try:
+        from .sonar_logger import SonarLogger
+    except ImportError:
+        return None
+    if getattr(config.sonar, "device", None) is None:
+        return None
+    sonar = SonarLogger(config, agent)
+    sonar.start()
+    agent.sonar = sonar
+    return sonar
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m agent.runner --config PATH [--assignment FILE]``."""
+    parser = argparse.ArgumentParser(prog="agent.runner")
+    parser.add_argument("--config", required=True, type=Path)
+    parser.add_argument("--assignment", type=Path)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.Formatter.converter = time.gmtime
+    try:
+        from .config import AgentConfig
+
+        return run_agent(AgentConfig.from_file(args.config), args.assignment)
+    except FlotillaError as error:
+        print(f"{type(error).__name__}: {error}", file=sys.stderr)
+        return 2 if isinstance(error, ValueError) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
