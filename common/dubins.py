@@ -28,6 +28,8 @@ import numpy as np
 WORDS: tuple[str, ...] = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
 TWO_PI = 2.0 * math.pi
 _INF = math.inf
+# a straight part of zero length comes out of the formulas as p² ≈ -1e-16: still a valid word
+_P2_EPS = 1e-9
 
 
 @numba.njit(cache=True, inline="always")
@@ -35,7 +37,7 @@ def _mod2pi(a: float) -> float:
     m = a - TWO_PI * math.floor(a / TWO_PI)
     # a heading a hair below a full turn is no turn: without this, two poses that match to
     # rounding error (a contour pass cut in two) would cost a full loop in one direction only
-    return 0.0 if m > TWO_PI - 1e-9 else m
+    return 0.0 if m > TWO_PI - 1e-7 else m
 
 
 @numba.njit(cache=True)
@@ -47,28 +49,32 @@ def _word_params(w: int, alpha: float, beta: float, d: float) -> tuple[float, fl
     d2 = d * d
     if w == 0:  # LSL
         p2 = 2.0 + d2 - 2.0 * c_ab + 2.0 * d * (sa - sb)
-        if p2 < 0.0:
+        if p2 < -_P2_EPS:
             return _INF, _INF, _INF
+        p2 = max(p2, 0.0)
         tmp = math.atan2(cb - ca, d + sa - sb)
         return _mod2pi(tmp - alpha), math.sqrt(p2), _mod2pi(beta - tmp)
     if w == 1:  # LSR
         p2 = -2.0 + d2 + 2.0 * c_ab + 2.0 * d * (sa + sb)
-        if p2 < 0.0:
+        if p2 < -_P2_EPS:
             return _INF, _INF, _INF
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
         return _mod2pi(tmp - alpha), p, _mod2pi(tmp - beta)
     if w == 2:  # RSL
         p2 = -2.0 + d2 + 2.0 * c_ab - 2.0 * d * (sa + sb)
-        if p2 < 0.0:
+        if p2 < -_P2_EPS:
             return _INF, _INF, _INF
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
         return _mod2pi(alpha - tmp), p, _mod2pi(beta - tmp)
     if w == 3:  # RSR
         p2 = 2.0 + d2 - 2.0 * c_ab + 2.0 * d * (sb - sa)
-        if p2 < 0.0:
+        if p2 < -_P2_EPS:
             return _INF, _INF, _INF
+        p2 = max(p2, 0.0)
         tmp = math.atan2(ca - cb, d - sa + sb)
         return _mod2pi(alpha - tmp), math.sqrt(p2), _mod2pi(tmp - beta)
     if w == 4:  # RLR
@@ -250,13 +256,22 @@ def _advance(x: float, y: float, h: float, turn: int, s: float, r: float) -> tup
 
 
 @numba.njit(cache=True)
-def _sample_kernel(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float, turns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _sample_kernel(
+    q0s: np.ndarray, q1s: np.ndarray, r: float, step: float, turns: np.ndarray, force: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     n = q0s.shape[0]
     words = np.empty(n, dtype=np.int64)
     segs = np.empty((n, 3), dtype=np.float64)
     counts = np.empty(n, dtype=np.int64)
     for i in range(n):
-        w, t, p, q = solve(q0s[i, 0], q0s[i, 1], q0s[i, 2], q1s[i, 0], q1s[i, 1], q1s[i, 2], r)
+        if force[i] < 0:
+            w, t, p, q = solve(q0s[i, 0], q0s[i, 1], q0s[i, 2], q1s[i, 0], q1s[i, 1], q1s[i, 2], r)
+        else:
+            w = force[i]
+            alpha, beta, d = _normalise(q0s[i, 0], q0s[i, 1], q0s[i, 2], q1s[i, 0], q1s[i, 1], q1s[i, 2], r)
+            t, p, q = _word_params(w, alpha, beta, d)
+            if not math.isfinite(t + p + q):  # no such word: a single point, flagged by the caller
+                t, p, q = 0.0, 0.0, 0.0
         words[i] = w
         segs[i, 0], segs[i, 1], segs[i, 2] = t * r, p * r, q * r
         counts[i] = int(math.ceil((segs[i, 0] + segs[i, 1] + segs[i, 2]) / step)) + 1
@@ -281,8 +296,12 @@ def _sample_kernel(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float, turn
     return pts, offsets
 
 
-def sample_many(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+def sample_many(
+    q0s: np.ndarray, q1s: np.ndarray, r: float, step: float, words: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Points along many shortest Dubins paths at most ``step`` metres apart (end points included).
+
+    ``words`` (optional, index into WORDS per pair, -1 = the shortest) samples a given word instead.
 
     Returns
     -------
@@ -295,4 +314,28 @@ def sample_many(q0s: np.ndarray, q1s: np.ndarray, r: float, step: float) -> tupl
     a = np.atleast_2d(np.asarray(q0s, dtype=np.float64))
     b = np.atleast_2d(np.asarray(q1s, dtype=np.float64))
     a, b = np.broadcast_arrays(a, b)
-    return _sample_kernel(np.ascontiguousarray(a), np.ascontiguousarray(b), float(r), float(step), _WORD_TURNS)
+    force = np.full(a.shape[0], -1, dtype=np.int64) if words is None else np.asarray(words, dtype=np.int64)
+    return _sample_kernel(np.ascontiguousarray(a), np.ascontiguousarray(b), float(r), float(step), _WORD_TURNS, force)
+
+
+def word_poses(q0: np.ndarray, q1: np.ndarray, r: float, word: int) -> np.ndarray | None:
+    """The path of one word as a chain of poses whose consecutive shortest paths retrace it.
+
+    Arcs are cut every quarter turn: between two poses a quarter turn apart on a circle of radius
+    r, the shortest Dubins path is that arc, so ``shortest_path`` between consecutive poses
+    reproduces the word exactly. Returns None where the word has no solution.
+    """
+    alpha, beta, d = _normalise(float(q0[0]), float(q0[1]), float(q0[2]), float(q1[0]), float(q1[1]), float(q1[2]), r)
+    params = _word_params(word, alpha, beta, d)
+    if not math.isfinite(sum(params)):
+        return None
+    x, y, h = float(q0[0]), float(q0[1]), float(q0[2])
+    out = [(x, y, h)]
+    for turn, seg in zip(_WORD_TURNS[word], (p * r for p in params)):
+        pieces = 1 if turn == 0 else max(1, math.ceil(seg / (0.5 * math.pi * r)))
+        for _ in range(pieces):
+            x, y, h = _advance(x, y, h, int(turn), seg / pieces, r)
+            if seg > 1e-6 * r:  # a pose after a vanishing piece would make its neighbour ill-conditioned
+                out.append((x, y, h))
+    out[-1] = (float(q1[0]), float(q1[1]), float(q1[2]))
+    return np.asarray(out)

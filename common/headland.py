@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import LinearRing, MultiPolygon, Polygon
 
 _MAX_TURN = 2.4  # radians; a sharper corner is cut rather than filleted
@@ -162,12 +163,28 @@ def headland_paths(
             e = int(np.argmax(np.hypot(*np.diff(pts, axis=0).T)))
             mid = 0.5 * (pts[e] + pts[e + 1])
             pts = np.vstack([mid, pts[e + 1 : -1], pts[: e + 1], mid])
-            for piece in _resolve(pts, r):
+            pieces = _resolve(pts, r)
+            for k, piece in enumerate(pieces):
+                # where the ring was cut (a sharp tip), leave room for the boat to turn round the tip
+                piece = _trim(piece, r if k > 0 else 0.0, r if k < len(pieces) - 1 else 0.0)
+                if piece is None:
+                    continue
                 smooth = _fillet(piece, r, r / 10.0)
                 for part in _split_unsafe(smooth, safe):
                     if shapely.LineString(part).length >= 0.5 * s:
                         out.extend(_chunks(part, max_piece_m))
     return out
+
+
+def _trim(pts: np.ndarray, head_m: float, tail_m: float) -> np.ndarray | None:
+    """The polyline without its first ``head_m`` and last ``tail_m`` metres (None if nothing is left)."""
+    line = shapely.LineString(pts)
+    if line.length <= head_m + tail_m + 1e-6:
+        return None
+    if head_m == 0.0 and tail_m == 0.0:
+        return pts
+    part = shapely.ops.substring(line, head_m, line.length - tail_m)
+    return np.asarray(part.coords)
 
 
 def _split_unsafe(pts: np.ndarray, safe: Polygon | MultiPolygon) -> list[np.ndarray]:

@@ -20,7 +20,7 @@ import numpy as np
 from .costs import Overrides, PassEnds, neighbour_lists
 from .exceptions import PlanningError
 from .tour import Tour, TourParams, solve_tour
-from .transit import Roadmap, Water
+from .transit import Roadmap, Water, best_word_inside
 from .types import Area, Boat, Pass, Pose
 
 if TYPE_CHECKING:
@@ -100,7 +100,13 @@ class WaterCosts:
             self.checked.add((min(a, b), max(a, b)))
         bad = [(a, b) for (a, b), ok in zip(pairs, inside) if not ok]
         for a, b in bad:
-            cost, poses = self.roadmap.route(self.exit[a], self.ends.entry[b])
+            # a longer Dubins word often stays in the water; only then go round by the roadmap
+            cost, poses = best_word_inside(self.water, self.exit[a], self.ends.entry[b])
+            back, _ = best_word_inside(self.water, self.exit[b], self.ends.entry[a])
+            if not math.isfinite(back):
+                cost, poses = math.inf, None
+            if not math.isfinite(cost):
+                cost, poses = self.roadmap.route(self.exit[a], self.ends.entry[b])
             self.prices[(a, b)] = cost if math.isfinite(cost) else _UNREACHABLE_M
             if poses is not None:
                 self.routes[(a, b)] = poses

@@ -26,6 +26,23 @@ from . import dubins
 _TOLERANCE_M = 0.1  # sampled points may sit this far outside the water (GPS-scale rounding)
 
 
+def best_word_inside(water: "Water", q0: np.ndarray, q1: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """The shortest of the six Dubins words from q0 to q1 that stays in the water, as a pose chain."""
+    r = water.radius
+    lengths = dubins.word_lengths(tuple(q0), tuple(q1), r)
+    order = sorted((length, w) for w, length in enumerate(lengths.values()) if math.isfinite(length))
+    if not order:
+        return math.inf, None
+    words = np.array([w for _, w in order])
+    pts, off = dubins.sample_many(np.broadcast_to(q0, (len(words), 3)), np.broadcast_to(q1, (len(words), 3)), r,
+                                  water.step, words)
+    inside = water.contains(pts)
+    for k, (length, w) in enumerate(order):
+        if inside[off[k] : off[k + 1]].all():
+            return length, dubins.word_poses(q0, q1, r, int(w))
+    return math.inf, None
+
+
 class Water:
     """The navigable water, prepared for fast point-in-polygon tests."""
 

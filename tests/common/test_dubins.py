@@ -111,3 +111,23 @@ def test_sample_many_matches_sample():
         assert np.allclose(mine[0], a[i, :2]) and np.allclose(mine[-1], b[i, :2], atol=1e-6)
         length = np.hypot(*np.diff(mine, axis=0).T).sum()
         assert length == pytest.approx(dubins.path_length(a[i], b[i], 4.0), rel=2e-3)
+
+
+def test_zero_length_straight_is_a_valid_word():
+    """A quarter circle is an LSL with no straight part (p² rounds to -1e-16): length π r / 2."""
+    r = 5.0
+    assert dubins.path_length((0, 0, 0), (r, r, math.pi / 2), r) == pytest.approx(math.pi * r / 2)
+
+
+def test_word_poses_retrace_every_word():
+    """A word written as a pose chain is retraced exactly by shortest paths between its poses."""
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        q0, q1 = rng.uniform(-20, 20, 3), rng.uniform(-20, 20, 3)
+        for w, length in enumerate(dubins.word_lengths(q0, q1, 5.0).values()):
+            chain = dubins.word_poses(q0, q1, 5.0, w)
+            if not math.isfinite(length):
+                assert chain is None
+                continue
+            total = sum(dubins.path_length(a, b, 5.0) for a, b in zip(chain[:-1], chain[1:]))
+            assert total == pytest.approx(length, rel=1e-6, abs=1e-6)
