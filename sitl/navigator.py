@@ -98,10 +98,9 @@ class Navigator:
         self.mode = mode
         self._speed_override = None
         if mode == AUTO:
-            if self.complete or not self.started or self.current_seq >= self._count():
-                self.current_seq = (
-                    1 if self.complete or self.current_seq >= self._count() else self.current_seq
-                )
+            # Resume at the current item (ArduPilot's start_or_resume), or restart a finished mission.
+            if self.complete or self.current_seq >= self._count():
+                self.current_seq = 1
             self.complete = False
             self._start_from(self.current_seq, position, now_s)
         elif mode == GUIDED:

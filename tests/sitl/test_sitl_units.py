@@ -371,3 +371,30 @@ def test_link_pacing_priority_and_corruption() -> None:
     fast.send(bytes(10000), droppable=False)
     fast.pump(0.0)
     assert 800 < fast.corrupted_bytes < 1200
+
+
+def test_simulator_loop_survives_a_bad_iteration() -> None:
+    """An exception inside one tick is logged and counted; the loop keeps simulating afterwards."""
+    import time
+
+    from sitl import SimConfig, Simulator
+
+    sim = Simulator(SimConfig(homes=(LonLat(10.0, 59.0),), speedup=50.0, mavlink=parse_endpoint("pty")))
+    sim.open()
+    vehicle = sim.vehicle(1)
+    real_update = vehicle.update
+    calls = {"n": 0}
+
+    def flaky(now_sim: float, now_wall: float) -> None:
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise RuntimeError("injected failure")
+        real_update(now_sim, now_wall)
+
+    vehicle.update = flaky  # type: ignore[method-assign]
+    with sim:
+        time.sleep(0.3)
+        t = sim.state(1)["sim_time_s"]
+        time.sleep(0.2)
+        assert sim.state(1)["sim_time_s"] > t + 5.0
+    assert sim.loop_errors == 1
