@@ -181,6 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="folder for plan.geojson and plan.png (default demo-out)",
     )
     demo.add_argument("--quiet", action="store_true", help="no progress display and no summary")
+
+    from shore.commands_fleet import add_fleet_commands  # fleet comms: keygen, assign, status, ...
+
+    add_fleet_commands(sub)
     return parser
 
 
@@ -394,6 +398,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the ``shore`` command line; returns the exit code (0 ok, 2 bad input)."""
     args = build_parser().parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
+        from shore.commands_fleet import FLEET_COMMANDS, run_fleet_command
+
+        if args.command in FLEET_COMMANDS:
+            return run_fleet_command(args)
         if args.command == "plan":
             _cmd_plan(args)
         else:
