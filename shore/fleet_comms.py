@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import msgspec
@@ -92,6 +94,7 @@ class ShoreComms:
         tls: TlsOptions | None = None,
         acl: Mapping[str, Any] | None = None,
         learn_timeout_s: float = 1.0,
+        state_dir: str | Path | None = None,
     ) -> None:
         proto.key(fleet, "*", "ack")
         self.fleet, self._key = fleet, private_key
@@ -99,6 +102,10 @@ class ShoreComms:
         self._changed = threading.Condition(self._lock)
         self.boats: dict[str, BoatState] = {}
         self._current: dict[str, bytes] = {}
+        self._state_dir = Path(state_dir) if state_dir is not None else None
+        if self._state_dir is not None:  # any shore process serves the last signed assignments
+            for f in sorted(self._state_dir.glob("assignment-*.json")):
+                self._current[f.stem.removeprefix("assignment-")] = f.read_bytes()
         self.bad_messages = 0
         conf = build_config(mode, listen=listen, connect=connect, lease_ms=lease_ms, tls=tls, acl=acl)
         try:
@@ -205,6 +212,11 @@ class ShoreComms:
         env = self._sign(payload)
         with self._lock:
             self._current[boat] = env
+        if self._state_dir is not None:
+            self._state_dir.mkdir(parents=True, exist_ok=True)
+            tmp = self._state_dir / f".assignment-{boat}.tmp"
+            tmp.write_bytes(env)
+            os.replace(tmp, self._state_dir / f"assignment-{boat}.json")
         self._publisher(boat, "assignment").put(env)
         return env
 

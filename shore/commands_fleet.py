@@ -1,0 +1,338 @@
+"""Fleet subcommands of ``shore``: keygen, assign, status, command, export, certs.
+
+``add_fleet_commands(sub)`` registers them on the ``shore`` subparsers; ``run_fleet_command(args)``
+runs one and returns the exit code. Exit codes: 0 ok, 1 a boat rejected its assignment, 2 bad input,
+3 timeout (a boat did not answer). SIGTERM is turned into KeyboardInterrupt so the Zenoh session
+is closed in ``finally`` (zenoh-python hangs at exit while a callback subscriber is open).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+FLEET_COMMANDS = ("keygen", "assign", "status", "command", "export", "certs")
+EXIT_REJECTED, EXIT_TIMEOUT = 1, 3
+
+
+def add_fleet_commands(sub: Any) -> None:
+    """Add the fleet subcommands to ``shore``'s subparsers action."""
+    k = sub.add_parser("keygen", help="make the shore's Ed25519 signing key pair", allow_abbrev=False)
+    k.add_argument("--out", metavar="DIR", default="keys", help="directory (default keys/)")
+    k.add_argument("--force", action="store_true", help="overwrite an existing key")
+
+    a = sub.add_parser("assign", help="plan (or load a plan) and give K boats their signed assignments",
+                       allow_abbrev=False)
+    a.add_argument("--fleet", metavar="K", type=int, required=True, help="number of boats")
+    _common(a)
+    src = a.add_mutually_exclusive_group(required=True)
+    src.add_argument("--plan", metavar="PLAN.geojson", help="a 'shore plan' output with K routes")
+    src.add_argument("--area", metavar="AREA.geojson", help="plan this area for K boats first")
+    a.add_argument("--navigable", metavar="NAV.geojson", help="with --area: where boats may sail")
+    a.add_argument("--geofence", metavar="FENCE.geojson", help="fence polygon written into each assignment")
+    a.add_argument("--timeout", metavar="S", type=float, default=30.0, help="seconds to wait for acks (30)")
+
+    s = sub.add_parser("status", help="live table of the fleet (or --json)", allow_abbrev=False)
+    _common(s)
+    s.add_argument("--json", action="store_true", help="print the fleet state once as JSON and exit")
+    s.add_argument("--wait", metavar="S", type=float, default=1.5, help="with --json: listen S seconds (1.5)")
+    s.add_argument("--duration", metavar="S", type=float, default=None, help="stop the live view after S s")
+
+    c = sub.add_parser("command", help="send a signed pause/resume/abort to one boat", allow_abbrev=False)
+    c.add_argument("boat")
+    c.add_argument("action", choices=("pause", "resume", "abort"))
+    _common(c)
+    c.add_argument("--timeout", metavar="S", type=float, default=5.0, help="seconds to wait for the boat (5)")
+
+    e = sub.add_parser("export", help="QGroundControl .plan per boat and a KML of all routes", allow_abbrev=False)
+    e.add_argument("plan", metavar="PLAN.geojson")
+    e.add_argument("--qgc", metavar="DIR", required=True, help="output directory for <boat>.plan")
+    e.add_argument("--kml", metavar="FILE", help="KML of all routes")
+    e.add_argument("--geofence", metavar="FENCE.geojson", help="fence polygon (default: hull of the routes)")
+    e.add_argument("--speed", metavar="MPS", type=float, default=None, help="cruise speed (plan's, else 2)")
+
+    t = sub.add_parser("certs", help="fleet CA and per-boat certificates for Zenoh mTLS", allow_abbrev=False)
+    t.add_argument("--out", metavar="DIR", default="certs")
+    t.add_argument("--boats", metavar="B1,B2,...", help="boat ids (default: the fleet file's, or --fleet K)")
+    t.add_argument("--fleet", metavar="K", type=int, default=None)
+    t.add_argument("--config", metavar="fleet.toml", default=None)
+    t.add_argument("--host", action="append", default=None,
+                   help="shore host name or IP the boats dial (repeat; default localhost, 127.0.0.1)")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="fleet.toml", default=None, help="fleet file (default: built-in defaults)")
+    p.add_argument("--listen", metavar="ENDPOINT", action="append", default=None,
+                   help="override the fleet file's zenoh listen endpoints (e.g. tcp/127.0.0.1:7447)")
+    p.add_argument("--state-dir", metavar="DIR", default=None,
+                   help="where the last signed assignments are kept (default: shore_state next to the fleet file)")
+
+
+def _sigterm(_sig: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def run_fleet_command(args: argparse.Namespace) -> int:
+    """Run one fleet subcommand; returns the exit code (errors propagate to ``shore.cli.main``)."""
+    signal.signal(signal.SIGTERM, _sigterm)
+    fn = {"keygen": _keygen, "assign": _assign, "status": _status, "command": _command,
+          "export": _export, "certs": _certs}[args.command]
+    return fn(args)
+
+
+# ------------------------------------------------------------------ helpers
+
+
+def _config(args: argparse.Namespace) -> Any:
+    from .fleet_config import FleetConfig
+
+    return FleetConfig.from_file(args.config)
+
+
+def _open_shore(args: argparse.Namespace, cfg: Any, need_key: bool) -> Any:
+    from common import signing
+    from common.zenoh_config import TlsOptions, boat_acl
+
+    from .fleet_comms import ShoreComms
+
+    key = signing.load_private_key(cfg.private_key) if need_key else None
+    tls = TlsOptions(cfg.tls_root_ca, cfg.tls_certificate, cfg.tls_private_key) if cfg.tls_root_ca else None
+    acl = boat_acl(cfg.fleet, [b.id for b in cfg.boats_for(max(1, len(cfg.boats)))]) if cfg.acl else None
+    state = args.state_dir or str((Path(args.config).parent if args.config else Path(".")) / "shore_state")
+    listen = args.listen or list(cfg.listen)
+    return ShoreComms(cfg.fleet, private_key=key, listen=listen, connect=list(cfg.connect), mode=cfg.mode,
+                      lease_ms=cfg.lease_ms, tls=tls, acl=acl, state_dir=state)
+
+
+# ------------------------------------------------------------------ commands
+
+
+def _keygen(args: argparse.Namespace) -> int:
+    from common import signing
+    from common.exceptions import InputError
+
+    out = Path(args.out)
+    priv, pub = out / "shore.key", out / "shore.pub"
+    if priv.exists() and not args.force:
+        raise InputError(f"{priv} exists; pass --force to replace it (boats then need the new shore.pub)")
+    key = signing.generate()
+    signing.save_private_key(key, priv)
+    signing.save_public_key(key.public_key(), pub)
+    print(f"wrote {priv} (mode 0600, keep on the shore) and {pub} (copy to each boat), "
+          f"key id {signing.key_id(key.public_key())}")
+    return 0
+
+
+def _payloads(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> dict[str, tuple[int, bytes]]:
+    from common import assignment as am
+    from common.exceptions import InputError
+
+    from .plan_file import read_plan, to_assignment
+
+    version = int(time.time() * 1000)
+    now = time.time()
+    fence = None
+    if args.geofence:
+        from agent.comms import load_geofence
+
+        g = load_geofence(args.geofence)
+        polys = list(getattr(g, "geoms", [g]))
+        fence = [[(float(x), float(y)) for x, y in p.exterior.coords[:-1]] for p in polys]
+    if args.plan:
+        pf = read_plan(args.plan)
+        if len(pf.routes) < len(boats):
+            raise InputError(f"{args.plan} has {len(pf.routes)} routes for --fleet {len(boats)}; "
+                             f"plan it with 'shore plan --fleet {len(boats)}'")
+        by_id = {r.boat: r for r in pf.routes}
+        routes = [by_id.get(b.id) or pf.routes[i] for i, b in enumerate(boats)]
+        out = {}
+        for b, r in zip(boats, routes, strict=True):
+            r = type(r)(b.id, r.route, r.passes)
+            a = to_assignment(r, fleet=cfg.fleet, version=version, issued_at=now, ttl_s=cfg.ttl_s,
+                              footprint_m=float(pf.props.get("footprint_m", cfg.footprint_m)),
+                              turning_radius_m=max(b.turning_radius_m, float(pf.props.get("turning_radius_m", 0))),
+                              speed_mps=b.speed_mps, geofence=fence)
+            out[b.id] = (version, am.encode(a))
+        return out
+    plan = _plan_area(args, cfg, boats)
+    assigned = am.assignments_from_plan(plan, cfg.fleet, version, cfg.ttl_s, now)
+    import msgspec
+
+    out = {}
+    for b, a in zip(boats, assigned, strict=False):
+        out[b.id] = (version, am.encode(msgspec.structs.replace(a, boat=b.id, speed_mps=b.speed_mps,
+                                                                geofence=fence)))
+    if len(out) < len(boats):
+        raise InputError(f"the plan used {len(out)} boats for --fleet {len(boats)} (too few passes)")
+    return out
+
+
+def _plan_area(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> Any:
+    import numpy as np
+
+    from common.area import make_area
+    from common.exceptions import InputError
+    from common.fleet import plan_fleet
+    from common.geo import polygon_from_geojson
+    from common.types import Boat, Pose, compass_to_heading
+
+    def load(path: str) -> Any:
+        return polygon_from_geojson(json.loads(Path(path).read_text()), path)
+
+    area = make_area(load(args.area), load(args.navigable) if args.navigable else None)
+    missing = [b.id for b in boats if b.start is None]
+    if missing:
+        raise InputError(f"no start pose for {', '.join(missing)}: add start = [lon, lat, heading_deg] "
+                         "to their [[boats]] entries in the fleet file")
+    starts = []
+    for b in boats:
+        x, y = area.frame.to_local_xy(np.array([b.start[0]]), np.array([b.start[1]]))
+        starts.append(Pose(float(x[0]), float(y[0]), compass_to_heading(b.start[2])))
+    boat = Boat(cfg.footprint_m, max(b.turning_radius_m for b in boats), min(b.speed_mps for b in boats))
+    print(f"planning {len(boats)} boats ...", file=sys.stderr)
+    return plan_fleet(area, boat, starts, len(boats))
+
+
+def _assign(args: argparse.Namespace) -> int:
+    cfg = _config(args)
+    boats = cfg.boats_for(args.fleet)
+    payloads = _payloads(args, cfg, boats)
+    shore = _open_shore(args, cfg, need_key=True)
+    try:
+        def say(boat: str, msg: str) -> None:
+            print(f"{boat:>10}: {msg}", flush=True)
+
+        results = shore.assign(payloads, timeout_s=args.timeout, progress=say)
+    finally:
+        shore.close()
+    rejected = [r for r in results if r.accepted is False]
+    missing = [r for r in results if r.accepted is None]
+    ok = len(results) - len(rejected) - len(missing)
+    print(f"{ok}/{len(results)} boats accepted", flush=True)
+    for r in rejected:
+        print(f"  {r.boat} rejected version {r.version}: {r.reason}")
+    for r in missing:
+        print(f"  {r.boat}: {r.reason}")
+    return EXIT_REJECTED if rejected else EXIT_TIMEOUT if missing else 0
+
+
+def _status_rows(shore: Any) -> list[dict[str, Any]]:
+    return [st.as_json() for st in sorted(shore.snapshot(), key=lambda s: s.boat)]
+
+
+def _table(shore: Any) -> Any:
+    from rich.progress_bar import ProgressBar
+    from rich.table import Table
+
+    t = Table(title=f"fleet {shore.fleet}", expand=False)
+    for col in ("boat", "presence", "mode", "passes", "", "speed m/s", "xte m", "radius m", "sonar fixes",
+                "last seen"):
+        t.add_column(col)
+    now = time.time()
+    for st in sorted(shore.snapshot(), key=lambda s: s.boat):
+        tm = st.telemetry
+        done, total = (tm.passes_done, tm.passes_total) if tm else (0, 0)
+
+        def f(v: float | None, d: int = 1) -> str:
+            return "-" if v is None else f"{v:.{d}f}"
+
+        t.add_row(
+            st.boat,
+            "[green]alive[/]" if st.alive else "[red]gone[/]",
+            tm.mode if tm else "-",
+            f"{done}/{total}",
+            ProgressBar(total=max(total, 1), completed=done, width=20),
+            f(tm.speed_mps if tm else None),
+            f(tm.xte_m if tm else None),
+            f(tm.turning_radius_m if tm else None),
+            str(tm.sonar_fixes) if tm else "-",
+            "-" if st.last_seen is None else f"{now - st.last_seen:.1f} s ago",
+        )
+    return t
+
+
+def _status(args: argparse.Namespace) -> int:
+    cfg = _config(args)
+    shore = _open_shore(args, cfg, need_key=False)
+    try:
+        if args.json:
+            time.sleep(args.wait)
+            print(json.dumps({"fleet": cfg.fleet, "boats": _status_rows(shore)}, indent=1))
+            return 0
+        from rich.live import Live
+
+        end = None if args.duration is None else time.monotonic() + args.duration
+        try:
+            with Live(_table(shore), refresh_per_second=2) as live:
+                while end is None or time.monotonic() < end:
+                    time.sleep(0.5)
+                    live.update(_table(shore))
+        except KeyboardInterrupt:
+            pass
+        return 0
+    finally:
+        shore.close()
+
+
+def _command(args: argparse.Namespace) -> int:
+    from .fleet_comms import LinkTimeout
+
+    cfg = _config(args)
+    shore = _open_shore(args, cfg, need_key=True)
+    try:
+        if not shore.wait(lambda boats: args.boat in boats and boats[args.boat].alive, args.timeout):
+            raise LinkTimeout(f"{args.boat} is not connected (no liveliness token within {args.timeout:g} s)")
+        cmd = shore.command(args.boat, args.action)
+        print(f"{args.boat}: {args.action} sent (seq {cmd.seq})")
+        return 0
+    finally:
+        shore.close()
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .plan_file import read_plan
+    from .qgc_export import area_fence, kml, qgc_plan
+
+    pf = read_plan(args.plan)
+    if args.geofence:
+        from agent.comms import load_geofence
+
+        g = load_geofence(args.geofence)
+        fence = [[(float(x), float(y)) for x, y in p.exterior.coords[:-1]] for p in getattr(g, "geoms", [g])]
+    else:
+        fence = area_fence(args.plan)
+    speed = args.speed or float(pf.props.get("speed_mps", 2.0))
+    out = Path(args.qgc)
+    out.mkdir(parents=True, exist_ok=True)
+    for br in pf.routes:
+        path = out / f"{br.boat}.plan"
+        path.write_text(json.dumps(qgc_plan(br, speed, fence), indent=2))
+        print(f"wrote {path} ({len(br.route) - 1} waypoints)")
+    if args.kml:
+        Path(args.kml).write_text(kml(pf.routes, Path(args.plan).stem))
+        print(f"wrote {args.kml} ({len(pf.routes)} routes)")
+    return 0
+
+
+def _certs(args: argparse.Namespace) -> int:
+    from .certs import make_fleet_certs
+    from .fleet_config import FleetConfig
+
+    if args.boats:
+        boats = [b.strip() for b in args.boats.split(",") if b.strip()]
+    else:
+        cfg = FleetConfig.from_file(args.config)
+        boats = [b.id for b in cfg.boats_for(args.fleet or max(1, len(cfg.boats)))]
+    paths = make_fleet_certs(args.out, boats, args.host or ["localhost", "127.0.0.1"])
+    for name, p in paths.items():
+        print(f"{name:>8}: {p}" + ("" if name == "ca" else f" + {p.with_suffix('.key')} (0600)"))
+    return 0
+
+
+__all__ = ["FLEET_COMMANDS", "add_fleet_commands", "run_fleet_command"]

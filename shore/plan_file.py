@@ -1,0 +1,134 @@
+"""Read a plan GeoJSON (Flotilla's output contract) back into per-boat routes and assignments."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from common.exceptions import InputError
+
+LonLat = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlannedPass:
+    id: int
+    order: int
+    kind: str  # "sweep" or "headland"
+    points: list[LonLat]
+
+
+@dataclass(frozen=True)
+class BoatRoute:
+    """One boat's share of a plan file: route polyline and passes in sailing order (lon/lat)."""
+
+    boat: str
+    route: list[LonLat]
+    passes: list[PlannedPass]
+
+
+@dataclass(frozen=True)
+class PlanFile:
+    routes: list[BoatRoute]
+    props: dict[str, Any]  # the kind == "plan" Feature's properties
+
+
+def read_plan(path: str | Path) -> PlanFile:
+    """Parse a plan GeoJSON; raises InputError if it has no route Feature."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        feats = doc["features"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise InputError(f"cannot read plan {str(path)!r}: {error}") from None
+    props: dict[str, Any] = {}
+    routes: dict[str, list[LonLat]] = {}
+    passes: dict[str, list[PlannedPass]] = {}
+    for f in feats:
+        p = f.get("properties") or {}
+        kind = p.get("kind")
+        if kind == "plan":
+            props = p
+        elif kind == "route":
+            routes[str(p["boat"])] = [(float(c[0]), float(c[1])) for c in f["geometry"]["coordinates"]]
+        elif kind == "pass":
+            passes.setdefault(str(p["boat"]), []).append(
+                PlannedPass(
+                    int(p["pass_id"]),
+                    int(p["order"]),
+                    str(p.get("pass_type", "sweep")),
+                    [(float(c[0]), float(c[1])) for c in f["geometry"]["coordinates"]],
+                )
+            )
+    if not routes:
+        raise InputError(f"{str(path)!r} holds no route Feature (kind == 'route'); is it a 'shore plan' output?")
+    return PlanFile(
+        [BoatRoute(b, r, sorted(passes.get(b, []), key=lambda q: q.order)) for b, r in routes.items()], props
+    )
+
+
+def _nearest(route: list[LonLat], p: LonLat, start: int) -> int:
+    best, best_d = start, math.inf
+    for i in range(start, len(route)):
+        d = (route[i][0] - p[0]) ** 2 + (route[i][1] - p[1]) ** 2
+        if d < best_d:
+            best, best_d = i, d
+            if d < 1e-18:
+                break
+    return best
+
+
+def segments(route: list[LonLat], passes: list[PlannedPass]) -> list[tuple[str, int, int, int]]:
+    """``(kind, first, last, pass_id)`` per swath, turn or transit, found by matching pass ends to route vertices."""
+    out: list[tuple[str, int, int, int]] = []
+    cursor = 0
+    for q in passes:
+        a = _nearest(route, q.points[0], cursor)
+        b = max(a, _nearest(route, q.points[-1], a))
+        if a > cursor:
+            out.append(("transit" if not out else "turn", cursor, a, -1))
+        out.append(("swath", a, b, q.id))
+        cursor = b
+    if cursor < len(route) - 1:
+        out.append(("transit", cursor, len(route) - 1, -1))
+    return out
+
+
+def to_assignment(
+    br: BoatRoute,
+    *,
+    fleet: str,
+    version: int,
+    issued_at: float,
+    ttl_s: float,
+    footprint_m: float,
+    turning_radius_m: float,
+    speed_mps: float,
+    heading_deg: float = 0.0,
+    geofence: list[list[LonLat]] | None = None,
+) -> Any:
+    """The ``common.assignment.Assignment`` for one boat of a plan file."""
+    from common import assignment as am
+
+    start = br.route[0]
+    return am.Assignment(
+        am.SCHEMA,
+        fleet,
+        br.boat,
+        version,
+        issued_at,
+        issued_at + ttl_s,
+        footprint_m,
+        turning_radius_m,
+        speed_mps,
+        am.StartPose(start[0], start[1], heading_deg % 360.0),
+        list(br.route),
+        [am.RouteSegment(k, a, b, pid) for k, a, b, pid in segments(br.route, br.passes)],
+        [am.AssignedPass(q.id, i, q.kind, list(q.points)) for i, q in enumerate(br.passes)],  # type: ignore[arg-type]
+        geofence,
+    )
+
+
+__all__ = ["BoatRoute", "PlanFile", "PlannedPass", "read_plan", "segments", "to_assignment"]
