@@ -379,9 +379,12 @@ class SonarLogger:
     def _consume(self, buffer: bytes) -> bytes:
         """Log every complete line in ``buffer``; return the incomplete tail."""
         if b"\n" not in buffer:
-            if len(buffer) > 4 * nmea.MAX_LINE:  # no line end in sight: noise, drop it
-                self._line(buffer)
-                return b""
+            if len(buffer) > 4 * nmea.MAX_LINE:  # no line end in sight: noise; keep a sentence start
+                cut = buffer.rfind(b"$")
+                if cut <= 0 or len(buffer) - cut > nmea.MAX_LINE:
+                    cut = len(buffer)
+                self._line(buffer[:cut])
+                return buffer[cut:]
             return buffer
         t = self._clock.monotonic()
         now = self._clock.utc()
