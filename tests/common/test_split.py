@@ -81,3 +81,29 @@ def test_optimal_cuts_rejects_too_many_boats() -> None:
     """More boats than passes: a ValueError naming both counts."""
     with pytest.raises(ValueError, match="k = 5 and n = 4"):
         optimal_cuts(random_legs(4, 5, 0))
+
+
+def test_optimal_split_true_costs_match_brute_force() -> None:
+    """Real Dubins costs: 9 parallel passes (s = 8 m, r = 10 m) in open water, 3 boats with their own
+    starts; the split's longest route (true costs) equals the best over all 28 cut placements."""
+    from shapely.geometry import box
+
+    from common.fleet_costs import FleetCosts
+    from common.frame import LocalFrame
+    from common.split import optimal_split
+    from common.types import Area, Boat, Pass, PassKind, Pose
+
+    passes = [Pass(i, np.array([[8.0 * i, 0.0], [8.0 * i, 60.0]]), PassKind.SWEEP, 0) for i in range(9)]
+    water = box(-200, -200, 300, 300)
+    area = Area(box(-4, 0, 68, 60), water, LocalFrame.around(box(0, 0, 0.001, 0.001)), shore_mode=False)
+    starts = [Pose(-30.0, -30.0, 0.0), Pose(100.0, -20.0, 1.5), Pose(30.0, 120.0, -1.5)]
+    fc = FleetCosts(area, Boat(8.0, 10.0), passes, starts)
+    tour = [(i, bool(i % 2)) for i in range(9)]
+    routes = optimal_split(fc, tour)
+    assert [v for r in routes for v in r] == tour
+    found = max(fc.settle(b, r) for b, r in enumerate(routes))
+    best = min(
+        max(fc.settle(b, tour[i:j]) for b, (i, j) in enumerate(zip((0, a, c), (a, c, 9))))
+        for a, c in itertools.combinations(range(1, 9), 2)
+    )
+    assert found == pytest.approx(best)
