@@ -1,0 +1,159 @@
+"""Agent configuration: the example file, defaults for missing keys, every bad field named, the CLI."""
+
+from __future__ import annotations
+
+import subprocess
+from dataclasses import fields
+import sys
+from pathlib import Path
+
+import pytest
+
+from agent.config import AgentConfig, ConfigError, MavlinkConfig, SonarConfig, check_config
+
+EXAMPLE = Path(__file__).parents[2] / "agent" / "agent.example.toml"
+MINIMAL = """
+boat_id = "boat1"
+fleet_id = "lake"
+turning_radius_m = 5
+footprint_m = 10.0
+[mavlink]
+connection = "udpout:127.0.0.1:14550"
+"""
+
+
+def test_example_config_is_valid_and_documents_every_key() -> None:
+    """The shipped example loads, and every key of every table appears in it."""
+    config = AgentConfig.from_file(EXAMPLE)
+    assert check_config(EXAMPLE) == []
+    text = EXAMPLE.read_text()
+    for table in (config, config.mavlink, config.sonar, config.telemetry, config.zenoh):
+        for name in (f.name for f in fields(table)):
+            assert f"{name} =" in text or f"[{name}]" in text, name
+
+
+def test_missing_optional_keys_fall_back_to_defaults(tmp_path: Path) -> None:
+    """A minimal file gets the documented defaults."""
+    path = tmp_path / "agent.toml"
+    path.write_text(MINIMAL)
+    config = AgentConfig.from_file(path)
+    assert config.turning_radius_m == 5.0 and isinstance(config.turning_radius_m, float)
+    assert config.mavlink.baud == 57600 and config.mavlink.source_system == 1
+    assert config.mavlink.source_component == 191 and config.mavlink.mission_capacity is None
+    assert config.mavlink.heartbeat_timeout_s == 3.0
+    assert config.sonar.device is None and config.sonar.baud == 4800
+    assert config.sonar.transducer_offset_m == 0.0
+    assert config.state_dir == Path("/var/lib/flotilla") and config.log_dir == Path("/var/log/flotilla")
+    assert config.telemetry.rate_hz == 2.0 and config.telemetry.position_rate_hz == 10.0
+    assert config.zenoh.connect == () and config.zenoh.mode == "client"
+    assert config.zenoh.shore_public_key is None and config.zenoh.geofence is None
+
+
+BAD = """
+boat_id = "boat 1"
+fleet_id = ""
+turning_radius_m = 0
+footprint_m = "wide"
+state_dir = "relative/dir"
+colour = "red"
+[mavlink]
+connection = "udpout:127.0.0.1:99999"
+baud = true
+source_system = 0
+source_component = 256
+mission_capacity = 1
+heartbeat_timeout_s = -1
+[sonar]
+device = "ttyUSB0"
+baud = 10
+transducer_offset_m = 50
+speed = 3
+[telemetry]
+rate_hz = 0
+position_rate_hz = inf
+[zenoh]
+connect = ["192.168.1.1"]
+mode = "router"
+geofence = "fence.geojson"
+"""
+
+
+def test_every_bad_field_is_named_with_its_range(tmp_path: Path) -> None:
+    """check_config reports all problems at once, each naming the key and what it accepts."""
+    path = tmp_path / "agent.toml"
+    path.write_text(BAD)
+    problems = check_config(path)
+    expected = [
+        ("boat_id", "1 to 64 characters"),
+        ("fleet_id", "1 to 64 characters"),
+        ("turning_radius_m", "(0.0, 10000.0]"),
+        ("footprint_m", "(0.0, 10000.0]"),
+        ("state_dir", "absolute path"),
+        ("'colour'", "Unknown key"),
+        ("mavlink.connection", "PORT in [1, 65535]"),
+        ("mavlink.baud", "[1200, 4000000]"),
+        ("mavlink.source_system", "[1, 255]"),
+        ("mavlink.source_component", "[1, 255]"),
+        ("mavlink.mission_capacity", "[3, 65535]"),
+        ("mavlink.heartbeat_timeout_s", "(0.0, 60.0]"),
+        ("sonar.device", "absolute path"),
+        ("sonar.baud", "[300, 921600]"),
+        ("sonar.transducer_offset_m", "[-10.0, 10.0]"),
+        ("sonar.'speed'", "Unknown key"),
+        ("telemetry.rate_hz", "(0.0, 50.0]"),
+        ("telemetry.position_rate_hz", "(0.0, 50.0]"),
+        ("zenoh.connect", "zenoh locators"),
+        ("zenoh.mode", "'client', 'peer'"),
+        ("zenoh.geofence", "absolute path"),
+    ]
+    for key, accepted in expected:
+        assert any(key in p and accepted in p for p in problems), (key, problems)
+    assert len(problems) == len(expected)
+    with pytest.raises(ConfigError, match="mavlink.baud"):
+        AgentConfig.from_file(path)
+
+
+def test_missing_required_keys_and_bad_files(tmp_path: Path) -> None:
+    """Missing required keys, an unreadable file and invalid TOML are reported, not raised."""
+    path = tmp_path / "agent.toml"
+    path.write_text("[sonar]\n")
+    problems = check_config(path)
+    for key in ("boat_id", "fleet_id", "turning_radius_m", "footprint_m", "[mavlink]"):
+        assert any(key in p and "Missing required" in p for p in problems), key
+    assert "Cannot read config" in check_config(tmp_path / "absent.toml")[0]
+    path.write_text("boat_id = \n")
+    assert "not valid TOML" in check_config(path)[0]
+
+
+def test_dataclasses_check_themselves() -> None:
+    """Building a table directly with bad values raises naming every bad field."""
+    with pytest.raises(ConfigError) as info:
+        MavlinkConfig(connection="serial0", baud=0)
+    assert "mavlink.connection" in str(info.value) and "mavlink.baud" in str(info.value)
+    assert SonarConfig(device="/dev/ttyUSB0").baud == 4800
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m agent.cli`` as a real process."""
+    return subprocess.run(
+        [sys.executable, "-m", "agent.cli", *args], capture_output=True, text=True, timeout=60
+    )
+
+
+def test_check_config_cli_exit_codes(tmp_path: Path) -> None:
+    """check-config prints ok (exit 0) or every problem (exit 2), never a traceback; agent run with a
+    bad config gives one line and exit 2."""
+    good = run_cli("check-config", str(EXAMPLE))
+    assert good.returncode == 0 and good.stdout.strip() == "ok"
+    path = tmp_path / "bad.toml"
+    path.write_text(BAD)
+    bad = run_cli("check-config", str(path))
+    assert bad.returncode == 2 and len(bad.stdout.splitlines()) == 21
+    assert "Traceback" not in bad.stdout + bad.stderr
+    absent = run_cli("check-config", str(tmp_path / "nope.toml"))
+    assert absent.returncode == 2 and "Cannot read config" in absent.stdout
+    run = run_cli("run", "--config", str(path))
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert run.stderr.startswith("ConfigError: ") and len(run.stderr.strip().splitlines()) == 1
+    usage = run_cli("frobnicate")
+    assert usage.returncode == 2 and len(usage.stderr.strip().splitlines()) == 1
