@@ -11,7 +11,9 @@ A move is priced by its insertion and removal deltas (known costs; unchecked tra
 Dubins length, a lower bound); the two routes it touches are then re-optimised by the tour search
 (:func:`common.tour.solve_tour`, warm start, small kick budget), their transitions checked against
 the water, and the move kept only if, at true costs, both routes end shorter than the old longest.
-The search stops when no move lowers the longest route, or at the time limit. No randomness besides
+When no move is left, the longest route gets one full tour search (default kick budget) and
+the moves are tried again. The search stops when neither lowers the longest route, or at the
+time limit. No randomness besides
 the tour search's seed: the same seed and budgets give the same routes.
 """
 
@@ -244,6 +246,8 @@ def minmax_search(
     costs = [fc.settle(b, r) for b, r in enumerate(routes)]
     tparams = TourParams(seed=params.seed, max_iterations=params.kicks)
     tabu: set[tuple[object, ...]] = set()
+    full = TourParams(seed=params.seed, time_limit_s=max(0.05, t_end - time.perf_counter()))
+    polished: set[int] = set()  # routes whose full search found nothing since they last changed
     while time.perf_counter() < t_end and len(routes) > 1:
         L = int(np.argmax(costs))
         if len(routes[L]) <= 1:
@@ -257,7 +261,16 @@ def minmax_search(
             if m
         ]
         if not cands:
-            break
+            if L in polished:
+                break
+            # no move helps: give the longest route a full tour search, then try moves again
+            polished.add(L)
+            better = fc.solve(L, [i for i, _ in routes[L]], full, initial=routes[L])
+            c = fc.settle(L, better)
+            if c < costs[L] - _EPS_M:
+                routes[L], costs[L] = better, c
+                tabu.clear()
+            continue
         mv = min(cands, key=lambda m: m.est_max)
         new_l, new_o = _apply(routes, L, mv)
         o = mv.target
@@ -267,6 +280,7 @@ def minmax_search(
         if max(c_l, c_o) < costs[L] - _EPS_M:
             routes[L], routes[o], costs[L], costs[o] = new_l, new_o, c_l, c_o
             tabu.clear()
+            polished.difference_update((L, o))
         else:
             tabu.add(_key(mv))
             costs = [fc.route_cost(b, r) for b, r in enumerate(routes)]  # new overrides may apply
