@@ -418,21 +418,20 @@ class BoatComms:
     # -- thread
     def _run(self) -> None:
         period = 1.0 / self.cfg.telemetry_hz
-        backoff = 0.2
+        backoff, next_open = 0.2, 0.0
         next_tick = time.monotonic()
         while not self._stop.is_set():
-            if self._session is None:
+            if self._session is None and time.monotonic() >= next_open:
                 try:
                     self._open()
                     backoff = 0.2
                 except Exception as error:  # noqa: BLE001 - the link layer logs and retries
                     log.info("zenoh not reachable (%s); retrying in %.1f s", error, backoff)
                     self._teardown()
-                    self._stop.wait(backoff)
+                    next_open = time.monotonic() + backoff
                     backoff = min(backoff * 2, 5.0)
-                    continue
             try:
-                self._tick()
+                self._tick()  # offline too: events go to the on-disk outbox
             except Exception:  # noqa: BLE001 - one bad iteration must not stop the link
                 log.exception("comms tick failed; carrying on")
             next_tick += period
@@ -481,9 +480,10 @@ class BoatComms:
                     self._handle_assignment(reply.ok.payload.to_bytes())
         except Exception:  # noqa: BLE001
             log.exception("fetching the current assignment failed")
-        if self._state.last_ack:
+        if self._state.last_ack and self._matched("ack", 1.0):
             self._put("ack", self._state.last_ack.encode())
         self._publish_telemetry(force=True)
+        self._matched("event", 1.0)
         self._flush()
 
     def _on_transport(self, event: Any) -> None:
@@ -533,7 +533,7 @@ class BoatComms:
         with self._lock:
             sent = 0
             for item in self.outbox.peek():
-                if not self._online or not self._put("event", item):
+                if not self._online or not self._put("event", item, require_match=True):
                     break
                 sent += 1
             if sent:
@@ -553,12 +553,29 @@ class BoatComms:
         self._last_telemetry = data
         self._put("telemetry", data)
 
-    def _put(self, topic: str, data: bytes) -> bool:
+    def _matched(self, topic: str, wait_s: float = 0.0) -> bool:
+        """Whether a shore subscriber matches ``topic`` (waiting up to ``wait_s``)."""
+        end = time.monotonic() + wait_s
+        while True:
+            pub = self._pubs.get(topic)
+            try:
+                if pub is not None and pub.matching_status.matching:
+                    return True
+            except Exception:  # noqa: BLE001 - an undeclared publisher: not matched
+                return False
+            if time.monotonic() >= end or self._stop.is_set():
+                return False
+            time.sleep(0.01)
+
+    def _put(self, topic: str, data: bytes, require_match: bool = False) -> bool:
+        """Put on our own key; with ``require_match``, only if a subscriber matches (else False)."""
         with self._lock:
             pub = self._pubs.get(topic)
             if pub is None:
                 return False
             try:
+                if require_match and not pub.matching_status.matching:
+                    return False
                 pub.put(data)
                 return True
             except Exception as error:  # noqa: BLE001
