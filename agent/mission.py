@@ -16,8 +16,8 @@ its start), download and compare. Then, if the autopilot is still armed in AUTO,
 whose end item lies behind MISSION_CURRENT are done); otherwise set current to the first unfinished
 pass, AUTO, arm, MISSION_START, DO_CHANGE_SPEED.
 
-Chunks (capacity from the config, or learnt from MAV_MISSION_NO_SPACE by halving): when MISSION_CURRENT
-is within ``CHUNK_LEAD`` items of the chunk's end, the next window - starting at the waypoint the boat
+Chunks (capacity from the config, or learnt from MAV_MISSION_NO_SPACE by shrinking 25 % per refusal):
+when MISSION_CURRENT is half-way through the chunk's waypoints, the next window - starting at the waypoint the boat
 is heading to - is uploaded in AUTO (ArduPilot allows that), and MAV_CMD_DO_SET_MISSION_CURRENT points
 the autopilot at the same waypoint in the new numbering, so the boat does not stop.
 """
@@ -37,7 +37,14 @@ from common.assignment import Assignment, decode, encode
 
 from . import mission_protocol as proto
 from . import state as durable
-from .exceptions import AgentError, LinkError, LinkLost, MissionError, MissionMismatch, MissionRejected, StateError
+from .exceptions import (
+    AgentError,
+    LinkError,
+    LinkLost,
+    MissionMismatch,
+    MissionRejected,
+    StateError,
+)
 from .link import Link, mavlink
 from .mission_items import (
     FENCE,
@@ -53,7 +60,7 @@ from .mission_items import (
 
 log = logging.getLogger(__name__)
 
-CHUNK_LEAD = 3  # upload the next chunk when the boat is this many items from the chunk's end
+CHUNK_LEAD = 2  # at least this many items before the chunk's end, the next chunk is uploaded
 COMMANDS = ("pause", "resume", "abort")
 EARTH_RADIUS_M = 6378137.0
 
@@ -148,9 +155,11 @@ class Agent:
         self._positions: deque[tuple[float, float, float]] = deque(maxlen=1200)
         self._pos: dict[str, float] = {}
         self._cur_seq = -1
+        self._seq_at_ack = -1
         self._tracking = False
         self._synced = False
         self._fault = ""
+        self._held = False  # paused or aborted on purpose
         self.assignment: Assignment | None = None
         self.plan: MissionPlan | None = None
         self.mission: Mission | None = None
@@ -312,6 +321,8 @@ class Agent:
                 self._passed(int(msg.seq) - 1)
                 if getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE:
                     self._maybe_finished(int(msg.seq))
+        elif kind == "MISSION_ACK" and msg.type == mavlink.MAV_MISSION_ACCEPTED:
+            self._seq_at_ack = self._cur_seq  # the last seq in the numbering of the mission replaced now
         elif kind == "MISSION_ITEM_REACHED" and self._tracking:
             self._passed(int(msg.seq))
             self._maybe_finished(int(msg.seq))
@@ -422,6 +433,13 @@ class Agent:
             self.link.recv(left)
         if not self.link.ok:
             raise LinkLost(f"no autopilot heartbeat for {self.link.heartbeat_age_s:.1f} s")
+        if self._tracking and not self._held and not self.state.finished and not self.link.armed:
+            # Disarmed under us without a command of ours: an autopilot reboot (or a pilot): re-sync.
+            log.warning("autopilot disarmed in %s without a command; re-syncing", self.link.mode)
+            self._event("autopilot_reset", mode=self.link.mode)
+            self._tracking = False
+            self._synced = False
+            return
         self._maybe_next_chunk()
 
     def _adopt(self, assignment: Assignment) -> None:
@@ -439,12 +457,14 @@ class Agent:
 
     def _run_command(self, name: str) -> None:
         mode = {"pause": "HOLD", "resume": "AUTO", "abort": "RTL"}[name]
+        self._held = name != "resume"
         self.link.set_mode(mode)
         self._event("command", name=name, mode=mode)
 
     # ----------------------------------------------------------------- sync and upload
-    def _upload(self, mission: Mission) -> Mission:
-        """Upload ``mission`` (state first), shrinking the window on NO_SPACE; verify by download."""
+    def _upload(self, mission: Mission, after_ack: Callable[[Mission], None] | None = None) -> Mission:
+        """Upload ``mission`` (state first), shrinking the window on NO_SPACE; ``after_ack`` runs right
+        after the autopilot's ACK (before the verifying download); then download and compare."""
         assert self.plan is not None
         while True:
             self._save(mission_hash=mission.hash, chunk_first=mission.first)
@@ -455,9 +475,11 @@ class Agent:
             except MissionRejected as error:
                 if error.result != mavlink.MAV_MISSION_NO_SPACE or len(mission.items) <= MIN_CAPACITY:
                     raise
-                self.capacity = max(MIN_CAPACITY, len(mission.items) // 2)
+                self.capacity = max(MIN_CAPACITY, (3 * len(mission.items)) // 4)
                 log.warning("autopilot has no space for %d items; chunks of %d", len(mission.items), self.capacity)
                 mission = window(self.plan, mission.first, self.capacity)
+        if after_ack is not None:
+            after_ack(mission)
         got = proto.download(self.link)
         if mission_hash(got) != mission.hash:
             raise MissionMismatch(f"Mission read back ({len(got)} items) differs from the {len(mission.items)} sent.")
@@ -522,22 +544,32 @@ class Agent:
         m, plan = self.mission, self.plan
         if m is None or plan is None or not self._tracking or is_last_window(plan, m):
             return
-        if self._cur_seq < m.last_seq - CHUNK_LEAD:
+        # Switch half-way through the chunk: the upload (seconds on a 57600-baud radio) must end before
+        # the boat targets the chunk's last item, where the autopilot would slow down to stop.
+        lead = max(CHUNK_LEAD, (len(m.items) - FIRST_SEQ) // 2)
+        if self._cur_seq < m.last_seq - lead:
             return
         heading_to = m.waypoint_of(self._cur_seq)
         if heading_to is None:
             return
-        new = self._upload(window(plan, heading_to, self.capacity))
-        # Messages up to the ACK used the old numbering; point the autopilot at the same waypoint anew.
-        now_at = m.waypoint_of(max(self._cur_seq, FIRST_SEQ)) or heading_to
-        with self._lock:
-            self._tracking = False
-            self.mission = new
-        seq = new.seq_of(max(now_at, new.first)) or FIRST_SEQ
-        proto.set_current(self.link, seq)
+        if plan.waypoints[heading_to].pass_end and self._cur_seq < m.last_seq - CHUNK_LEAD:
+            return  # on a swath: wait for the turn, where the brief re-targeting costs no coverage
+        old_seq, self._seq_at_ack = self._cur_seq, -1
+
+        def switch(new: Mission) -> None:
+            # The ACK ends the old numbering: point the autopilot at the same waypoint in the new one.
+            now_at = m.waypoint_of(max(old_seq, self._seq_at_ack, FIRST_SEQ)) or heading_to
+            with self._lock:
+                self._tracking = False
+                self.mission = new
+            seq = new.seq_of(max(now_at, new.first)) or FIRST_SEQ
+            proto.set_current(self.link, seq)
+            self._cur_seq = seq
+            self._tracking = True
+
+        new = self._upload(window(plan, heading_to, self.capacity), switch)
         self._set_speed()
-        self._cur_seq = seq
-        self._tracking = True
+        seq = self._cur_seq
         self._event("chunk", first=new.first, items=len(new.items), seq=seq)
 
 

@@ -19,7 +19,7 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
-from .exceptions import MissionRejected, LinkTimeout
+from .exceptions import LinkTimeout, MissionRejected
 from .link import Link
 from .mission_items import MISSION, Item
 
@@ -80,7 +80,7 @@ def upload(link: Link, items: Sequence[Item], mission_type: int = MISSION) -> fl
 
     t0 = time.monotonic()
     ts, tc, n = link.target_system, link.target_component, len(items)
-    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type  # noqa: E731
+    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type
     req = None
     for _ in range(RETRIES + 1):
         link.send(mavlink.MAVLink_mission_count_message(ts, tc, n, mission_type))
@@ -139,7 +139,7 @@ def download(link: Link, mission_type: int = MISSION) -> list[Item]:
         No MISSION_COUNT, or an item missing after ``RETRIES`` requests.
     """
     ts, tc = link.target_system, link.target_component
-    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type  # noqa: E731
+    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type
     count = None
     for _ in range(RETRIES + 1):
         link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, mission_type))

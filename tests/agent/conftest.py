@@ -1,84 +1,28 @@
-"""Shared fixtures of the agent tests: a small open-water survey, configs, and an in-process SITL."""
+"""Shared fixtures of the agent tests: a small survey assignment, an in-process SITL, a threaded agent."""
 
 from __future__ import annotations
 
-import math
-import os
-import socket
 import sys
-import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from shapely.geometry import box
 
-os.environ.setdefault("MAVLINK20", "1")
-
-from agent.config import AgentConfig
-from common.area import make_area
-from common.assignment import Assignment, assignments_from_plan
-from common.plan import plan_coverage
-from common.types import Boat, Pose
-from sitl.geo import LonLat
-from sitl.link import parse_endpoint
-from sitl.simulator import SimConfig, Simulator
-
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl"))
 
-HOME = LonLat(10.0, 59.0)
-SPEEDUP = 60.0
+from agent_helpers import HOME, SPEEDUP, Running, box_assignment, free_port
 
-
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    """Return a currently unused loopback port."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def box_assignment(
-    size_m: float = 60.0, footprint_m: float = 15.0, radius_m: float = 5.0, version: int = 1, speed_mps: float = 3.0
-) -> Assignment:
-    """Plan a ``size_m`` square of open water 30 m north-east of HOME (passes ``size_m / footprint_m``)
-    and return boat1's assignment (fleet "f1")."""
-    dlon = size_m / (111320.0 * math.cos(math.radians(HOME.lat)))
-    dlat = size_m / 111320.0
-    lon0, lat0 = HOME.lon + 0.0003, HOME.lat + 0.0003
-    cover = box(lon0, lat0, lon0 + dlon, lat0 + dlat)
-    area = make_area(cover, cover.buffer(0.003))
-    x, y = area.frame.to_local_xy([HOME.lon], [HOME.lat])
-    plan = plan_coverage(area, Boat(footprint_m, radius_m, speed_mps), Pose(float(x[0]), float(y[0]), math.pi / 2))
-    return assignments_from_plan(plan, "f1", version, 3600.0)[0]
+from common.assignment import Assignment
+from sitl.link import parse_endpoint
+from sitl.simulator import SimConfig, Simulator
 
 
 @pytest.fixture(scope="session")
 def assignment() -> Assignment:
     """Five 60 m passes, 15 m apart, radius 5 m, 3 m/s (about 210 route points, ~25 waypoints)."""
     return box_assignment()
-
-
-def make_config(tmp: Path, connection: str, **mavlink: Any) -> AgentConfig:
-    """An AgentConfig for boat1 of fleet f1 on ``connection`` with state in ``tmp``."""
-    return AgentConfig.from_dict(
-        {
-            "boat_id": "boat1",
-            "fleet_id": "f1",
-            "mavlink": {"connection": connection, "heartbeat_timeout_s": 1.5, **mavlink},
-            "state_dir": str(tmp / "state"),
-            "log_dir": str(tmp / "log"),
-            "turning_radius_m": 5.0,
-            "footprint_m": 15.0,
-        }
-    )
-
-
-def client_device(sim: Simulator) -> str:
-    """The pymavlink device string that reaches boat 1 of ``sim``."""
-    desc = sim.boats[0].mavlink
-    return "udpout:" + desc[len("udpin:") :] if desc.startswith("udpin:") else desc
 
 
 @pytest.fixture
@@ -98,38 +42,6 @@ def make_sim() -> Iterator[Callable[..., Simulator]]:
     yield make
     for sim in started:
         sim.stop()
-
-
-class Running:
-    """An Agent running on a thread; ``stop()`` ends it."""
-
-    def __init__(self, agent: Any) -> None:
-        self.agent = agent
-        self.stop_event = threading.Event()
-        self.events: list[Any] = []
-        self.thread = threading.Thread(target=agent.run, args=(self.stop_event,), daemon=True)
-        self.thread.start()
-
-    def poll(self) -> list[Any]:
-        self.events += self.agent.events()
-        return self.events
-
-    def kinds(self) -> list[str]:
-        return [e.kind for e in self.poll()]
-
-    def wait_for(self, cond: Callable[[], bool], timeout_s: float) -> bool:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.poll()
-            if cond():
-                return True
-            time.sleep(0.05)
-        return False
-
-    def stop(self) -> None:
-        self.stop_event.set()
-        self.thread.join(10)
-        self.agent.link.close()
 
 
 @pytest.fixture

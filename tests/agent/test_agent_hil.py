@@ -1,0 +1,187 @@
+"""Hardware-in-the-loop tests of the agent against the ``sitl`` PixHawk (in-process, real sockets/ptys)."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+import sitl_gcs
+from agent_helpers import HOME, client_device, make_config
+from shapely.geometry import LineString
+
+import sitl.mission
+from agent.mission import Agent
+from agent.mission_items import comparable
+from agent.mission_protocol import from_message
+
+pytestmark = pytest.mark.hil
+K = math.radians(1.0) * 6378137.0
+
+
+def local(lat: float, lon: float) -> tuple[float, float]:
+    """Metres east/north of HOME."""
+    return ((lon - HOME.lon) * K * math.cos(math.radians(HOME.lat)), (lat - HOME.lat) * K)
+
+
+class Track:
+    """Samples the SITL's true position and speed every 20 ms on a thread."""
+
+    def __init__(self, sim: Any) -> None:
+        self.sim, self.points, self.states = sim, [], []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            s = self.sim.state(1)
+            self.states.append(s)
+            self.points.append(local(s["lat"], s["lon"]))
+            time.sleep(0.02)
+
+    def stop(self) -> list[dict[str, Any]]:
+        self._stop.set()
+        self._thread.join(2)
+        return self.states
+
+    def assert_covers(self, assignment: Any, tolerance_m: float) -> None:
+        """Every pass, sampled each 2 m, lies within ``tolerance_m`` of the sailed track."""
+        track = LineString(self.points)
+        for p in assignment.passes:
+            line = LineString([local(lat, lon) for lon, lat in p.points])
+            for d in np.arange(0.0, line.length, 2.0):
+                gap = track.distance(line.interpolate(d))
+                assert gap <= tolerance_m, f"pass {p.id} at {d:.0f} m missed by {gap:.1f} m"
+
+
+def download_independently(sim: Any) -> list[Any]:
+    """Read the SITL's mission with a separate pymavlink GCS (after the agent has closed its link)."""
+    m = sitl_gcs.connect(client_device(sim))
+    try:
+        m.mav.mission_request_list_send(m.target_system, m.target_component, 0)
+        count = sitl_gcs.wait(m, "MISSION_COUNT", 3.0)
+        items = []
+        for seq in range(count.count):
+            m.mav.mission_request_int_send(m.target_system, m.target_component, seq, 0)
+            items.append(from_message(sitl_gcs.wait(m, "MISSION_ITEM_INT", 2.0, lambda i, s=seq: i.seq == s)))
+        return items
+    finally:
+        m.close()
+
+
+@pytest.mark.parametrize("kind", ["udpin", "pty"])
+def test_survey_is_sailed_and_reported(make_sim, run_agent, tmp_path, assignment, kind) -> None:
+    """Over UDP and over a pty serial link: the mission on the SITL is the one the agent built (read
+    back with an independent client), the boat sails within 3 m of every pass, and the agent reports
+    every pass done, then finished."""
+    sim = make_sim(kind)
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    assert agent.accept(assignment).accepted
+    track = Track(sim)
+    run = run_agent(agent)
+    assert run.wait_for(lambda: "finished" in run.kinds(), 60), run.kinds()
+    track.stop()
+    kinds = run.kinds()
+    assert kinds.count("pass_done") == len(assignment.passes) == 5
+    assert [e.detail["pass_id"] for e in run.events if e.kind == "pass_done"] == [
+        p.id for p in assignment.ordered_passes()
+    ]
+    snap = agent.snapshot()
+    assert (snap.passes_done, snap.passes_total, snap.finished, snap.link_ok) == (5, 5, True, True)
+    track.assert_covers(assignment, 3.0)
+    meant = agent.mission.items
+    run.stop()
+    got = download_independently(sim)
+    assert len(got) == len(meant)
+    assert [comparable(i, s) for s, i in enumerate(got)] == [comparable(i, s) for s, i in enumerate(meant)]
+    assert sim.vehicle(1).received["MISSION_COUNT"] == 1
+
+
+def test_link_drop_mid_mission(make_sim, run_agent, tmp_path, assignment) -> None:
+    """A 150 s (simulated) link drop during pass 2: the agent notices, reconnects, finds its mission
+    still on the autopilot (no re-upload) and counts the passes sailed while it was cut off."""
+    sim = make_sim()
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    agent.accept(assignment)
+    run = run_agent(agent)
+    assert run.wait_for(lambda: agent.snapshot().passes_done >= 1, 30)
+    sim.inject("link-drop=150")
+    assert run.wait_for(lambda: "link_lost" in run.kinds(), 10)
+    assert run.wait_for(lambda: "finished" in run.kinds(), 60), run.kinds()
+    assert run.kinds().count("link_up") == 2
+    assert agent.snapshot().passes_done == 5
+    assert sim.vehicle(1).received["MISSION_COUNT"] == 1
+
+
+def test_autopilot_reboot_mid_mission(make_sim, run_agent, tmp_path, assignment) -> None:
+    """The autopilot reboots during pass 3 (MANUAL, disarmed, mission kept): the agent re-syncs, keeps
+    the mission it holds and restarts at the first unfinished pass, not at the beginning."""
+    sim = make_sim()
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    agent.accept(assignment)
+    track = Track(sim)
+    run = run_agent(agent)
+    assert run.wait_for(lambda: agent.snapshot().passes_done >= 2, 30)
+    done_at_reboot = agent.snapshot().passes_done
+    sim.inject("reboot")
+    assert run.wait_for(lambda: "finished" in run.kinds(), 60), run.kinds()
+    states = track.stop()
+    assert "autopilot_reset" in run.kinds()
+    assert sim.state(1)["reboots"] == 1
+    assert agent.snapshot().passes_done == 5
+    assert sim.vehicle(1).received["MISSION_COUNT"] == 1
+    started = [e for e in run.events if e.kind == "started"]
+    assert started[-1].detail["passes_done"] == done_at_reboot
+    # after the reboot the boat never went back to the first waypoints of the survey
+    after = [s["mission_seq"] for s in states if s["reboots"] == 1 and s["armed"]]
+    first_pass_end = agent.mission.seq_of(agent.plan.pass_end[agent.plan.pass_order[0]])
+    assert after and min(after) > first_pass_end
+
+
+def test_mission_larger_than_capacity_is_sailed_in_chunks(make_sim, run_agent, tmp_path, assignment) -> None:
+    """The SITL holds 10 items (the agent is not told): MISSION_COUNT gets NO_SPACE, the agent halves
+    the window and sails the 26-item mission in chunks, uploading each next chunk in AUTO without
+    stopping; every pass is done."""
+    sim = make_sim(mission_capacity=10)
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    agent.accept(assignment)
+    track = Track(sim)
+    run = run_agent(agent)
+    assert run.wait_for(lambda: "finished" in run.kinds(), 60), run.kinds()
+    states = track.stop()
+    assert agent.snapshot().passes_done == 5
+    assert agent.capacity is not None and agent.capacity <= 10
+    assert run.kinds().count("chunk") >= 3
+    track.assert_covers(assignment, 3.0)
+    moving = [s for s in states if s["armed"] and s["mode"] == "AUTO"]
+    # between the first start and the last pass the boat never stops (a chunk switch does not halt it)
+    i0 = next(i for i, s in enumerate(moving) if s["speed_mps"] > 2.0)
+    i1 = max(i for i, s in enumerate(moving) if s["speed_mps"] > 2.0)
+    assert min(s["speed_mps"] for s in moving[i0:i1]) > 1.0
+
+
+def test_nacking_autopilot_gives_clear_error(make_sim, run_agent, tmp_path, assignment, monkeypatch) -> None:
+    """A PixHawk that refuses item 5 every time: the agent reports a fault naming the item and the
+    MAV_MISSION result, does not crash, keeps the link and its telemetry alive."""
+    real = sitl.mission.validate
+
+    def refuse_5(item: Any, mission_type: int) -> int:
+        return sitl.mission.mavlink.MAV_MISSION_INVALID_PARAM5_X if item.seq == 5 else real(item, mission_type)
+
+    monkeypatch.setattr(sitl.mission, "validate", refuse_5)
+    sim = make_sim()
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    agent.accept(assignment)
+    run = run_agent(agent)
+    assert run.wait_for(lambda: "fault" in run.kinds(), 30), run.kinds()
+    fault = next(e for e in run.events if e.kind == "fault")
+    assert "item 5" in fault.detail["error"] and "INVALID_PARAM5_X" in fault.detail["error"]
+    time.sleep(1.0)
+    assert run.thread.is_alive()
+    snap = agent.snapshot()
+    assert snap.link_ok and "item 5" in snap.fault and snap.lat is not None
+    assert not sim.state(1)["armed"]
