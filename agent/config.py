@@ -127,7 +127,9 @@ _LOCATOR = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream)/\S+$")
 
 def _locators(value: Any) -> tuple[Any, str | None]:
     accepted = 'a list of zenoh locators such as ["tcp/192.168.1.10:7447"]'
-    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and _LOCATOR.match(v) for v in value):
+    if not isinstance(value, (list, tuple)) or not all(
+        isinstance(v, str) and _LOCATOR.match(v) for v in value
+    ):
         return value, accepted
     return tuple(value), None
 
@@ -269,7 +271,7 @@ class ZenohConfig(_SelfChecking):
     connect: tuple[str, ...] = _key(_locators, ())
     mode: str = _key(_choice("client", "peer"), "client")
     shore_public_key: str | None = _key(_optional(_text), None)
-    geofence: Path | None = _key(_optional(_path), None)
+    geofence: Path | None = _key(_optional(_path), None)  # noqa: RUF009 (_key returns a dataclasses.field)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -302,8 +304,8 @@ class AgentConfig(_SelfChecking):
     fleet_id: str = _key(_ident)
     mavlink: MavlinkConfig
     sonar: SonarConfig = field(default_factory=SonarConfig)
-    state_dir: Path = _key(_path, Path("/var/lib/flotilla"))
-    log_dir: Path = _key(_path, Path("/var/log/flotilla"))
+    state_dir: Path = _key(_path, Path("/var/lib/flotilla"))  # noqa: RUF009 (_key returns a dataclasses.field)
+    log_dir: Path = _key(_path, Path("/var/log/flotilla"))  # noqa: RUF009 (_key returns a dataclasses.field)
     turning_radius_m: float = _key(_float(0.0, 10_000.0, low_open=True))
     footprint_m: float = _key(_float(0.0, 10_000.0, low_open=True))
     telemetry: TelemetryConfig = field(default_factory=TelemetryConfig)
@@ -340,9 +342,7 @@ TABLES: dict[str, type[_SelfChecking]] = {
 }
 
 
-def _section(
-    cls: type, data: Any, name: str, required: bool
-) -> tuple[dict[str, Any] | None, list[str]]:
+def _section(cls: type, data: Any, name: str, required: bool) -> tuple[dict[str, Any] | None, list[str]]:
     """Check one table: unknown keys, missing required keys and bad values, all reported."""
     prefix = f"{name}." if name else ""
     if data is None:
@@ -378,7 +378,7 @@ def _build(data: Mapping[str, Any]) -> tuple[AgentConfig | None, list[str]]:
     if problems or top is None:
         return None, problems
     try:
-        parts = {name: TABLES[name](**values) for name, values in tables.items()}
+        parts: dict[str, Any] = {name: TABLES[name](**values) for name, values in tables.items()}
         return AgentConfig(**top, **parts), []
     except (ConfigError, TypeError) as error:  # defensive: the checks above should catch everything
         return None, [str(error)]

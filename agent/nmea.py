@@ -25,6 +25,7 @@ NMEA 0183 v3.01, sentences DBT, DPT, DBS; pynmea2 1.19 ``pynmea2.parse(line, che
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import Literal
@@ -159,8 +160,9 @@ def parse_line(line: bytes, offset_m: float = 0.0) -> Parsed:
                 return Parsed("no_depth", reason=f"{kind} without depth")
             raw_m = metres
             offset = offset_m if kind == "DBT" else 0.0
-    except Exception as error:  # pynmea2 and Decimal raise many types on odd fields; all mean garbage
+    # pynmea2 and Decimal raise many types on odd fields; all of them mean garbage
+    except Exception as error:  # noqa: BLE001
         return Parsed("garbage", reason=f"unparsable fields: {type(error).__name__}")
-    if not (raw_m == raw_m) or raw_m < 0 or raw_m > 12_000:
+    if not math.isfinite(raw_m) or raw_m < 0 or raw_m > 12_000:
         return Parsed("garbage", reason=f"depth {raw_m!r} out of range")
     return Parsed("good", Depth(kind, talker, raw_m + offset, raw_m, offset))

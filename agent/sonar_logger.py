@@ -100,7 +100,8 @@ class Port(Protocol):
 
 def open_serial(device: str, baud: int) -> Port:
     """Open ``device`` at ``baud`` 8N1 with a short read timeout (pyserial)."""
-    return serial.Serial(device, baud, timeout=READ_TIMEOUT_S)
+    port: Port = serial.Serial(device, baud, timeout=READ_TIMEOUT_S)
+    return port
 
 
 def iso_utc(when: dt.datetime) -> str:
@@ -324,7 +325,9 @@ class SonarLogger:
                         self._port = self._open_port(self.device, self.baud)
                     except (serial.SerialException, OSError, ValueError) as error:
                         self._set_link(False, f"cannot open {self.device}: {error}")
-                        log.warning("sonar: cannot open %s (%s); retrying in %.1f s", self.device, error, delay)
+                        log.warning(
+                            "sonar: cannot open %s (%s); retrying in %.1f s", self.device, error, delay
+                        )
                         self._stop.wait(delay)
                         delay = min(delay * 2, self._backoff[1])
                         self._sync_if_due(force=True)

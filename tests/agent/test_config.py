@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import subprocess
-from dataclasses import fields
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 import pytest
@@ -136,7 +136,7 @@ def test_dataclasses_check_themselves() -> None:
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     """Run ``python -m agent.cli`` as a real process."""
     return subprocess.run(
-        [sys.executable, "-m", "agent.cli", *args], capture_output=True, text=True, timeout=60
+        [sys.executable, "-m", "agent.cli", *args], check=False, capture_output=True, text=True, timeout=60
     )
 
 

@@ -3,6 +3,7 @@ reporting READY=1, WATCHDOG=1 at half WATCHDOG_USEC and STOPPING=1 on SIGTERM.""
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import socket
@@ -68,7 +69,10 @@ def test_agent_run_notifies_ready_watchdog_and_stopping(tmp_path: Path) -> None:
     port = free_udp_port()
     sitl = subprocess.Popen(
         [sys.executable, "-m", "sitl.cli", "run", "--mavlink", f"udpin:127.0.0.1:{port}"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         assert sitl.stdout is not None and "mavlink=" in sitl.stdout.readline()
@@ -85,7 +89,10 @@ def test_agent_run_notifies_ready_watchdog_and_stopping(tmp_path: Path) -> None:
             env.pop("WATCHDOG_PID", None)
             agent = subprocess.Popen(
                 [sys.executable, "-m", "agent.cli", "run", "--config", str(config)],
-                cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True,
+                cwd=ROOT,
+                env=env,
+                stderr=subprocess.PIPE,
+                text=True,
             )
             try:
                 messages: list[tuple[float, str]] = []
@@ -116,7 +123,7 @@ def test_agent_run_notifies_ready_watchdog_and_stopping(tmp_path: Path) -> None:
     assert len(pings) >= 5, texts
     # Half of WATCHDOG_USEC: a ping every 0.5 s. Judge the median gap and the rate, not single gaps:
     # arrival times in a loaded container jitter by a scheduling quantum.
-    gaps = sorted(b - a for a, b in zip(pings, pings[1:]))
+    gaps = sorted(b - a for a, b in itertools.pairwise(pings))
     assert 0.4 < gaps[len(gaps) // 2] < 0.65, gaps
     assert len(pings) <= (pings[-1] - pings[0]) / 0.5 + 2, gaps
     assert any(m.startswith("STOPPING=1") for m in texts[ready:]), texts

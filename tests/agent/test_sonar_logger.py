@@ -155,7 +155,9 @@ def pty(tmp_path: Path) -> Iterator[Pty]:
 def test_garbage_modes_keep_csv_valid_and_complete(tmp_path: Path, mode: str) -> None:
     """With 40 % of pings faulty, the CSV holds exactly one valid row per good sentence the sitl sonar
     sent, and the faulty lines are counted under their kind."""
-    sonar = CountingSonar(ConstantBathymetry(DEPTH_M), lambda: (0.0, 0.0), 10.0, DRAFT_M, random.Random(5), 0.0)
+    sonar = CountingSonar(
+        ConstantBathymetry(DEPTH_M), lambda: (0.0, 0.0), 10.0, DRAFT_M, random.Random(5), 0.0
+    )
     sonar.set_fault(mode, 0.4)  # type: ignore[arg-type]
     logger = SonarLogger(make_config(tmp_path, sonar.path), FixedPosition())
     logger.start()
@@ -226,11 +228,11 @@ def test_daily_and_size_rotation(tmp_path: Path, pty: Pty) -> None:
         assert wait_for(lambda: logger.status()["connected"] is True)
         for i in range(30):
             pty.write(line)
-            assert wait_for(lambda: logger.counters()["good"] == i + 1)
+            assert wait_for(lambda n=i + 1: logger.counters()["good"] == n)
         clock.now = dt.datetime(2026, 1, 2, 0, 0, 1, tzinfo=dt.UTC)
         for i in range(5):
             pty.write(line)
-            assert wait_for(lambda: logger.counters()["good"] == 31 + i)
+            assert wait_for(lambda n=31 + i: logger.counters()["good"] == n)
     finally:
         logger.stop()
     logs = tmp_path / "logs"

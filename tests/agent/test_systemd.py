@@ -25,7 +25,10 @@ def local_copy(tmp_path: Path, text: str | None = None) -> Path:
     agent = Path(sys.executable).with_name("agent")
     assert agent.exists(), agent
     lines = (UNIT.read_text() if text is None else text).splitlines()
-    out = [f"ExecStart={agent} run --config /etc/flotilla/agent.toml" if l.startswith("ExecStart=") else l for l in lines]
+    out = [
+        f"ExecStart={agent} run --config /etc/flotilla/agent.toml" if l.startswith("ExecStart=") else l
+        for l in lines
+    ]
     path = tmp_path / UNIT.name
     path.write_text("\n".join(out) + "\n")
     return path
@@ -34,7 +37,7 @@ def local_copy(tmp_path: Path, text: str | None = None) -> Path:
 def analyze(*args: str) -> subprocess.CompletedProcess[str]:
     """Run systemd-analyze."""
     assert ANALYZE is not None
-    return subprocess.run([ANALYZE, *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([ANALYZE, *args], check=False, capture_output=True, text=True, timeout=120)
 
 
 def test_unit_verifies_without_any_output(tmp_path: Path) -> None:
@@ -45,8 +48,10 @@ def test_unit_verifies_without_any_output(tmp_path: Path) -> None:
 
 def test_verify_check_catches_a_bad_setting(tmp_path: Path) -> None:
     """The check above is not vacuous: a typo and a trailing comment both produce output."""
-    text = UNIT.read_text().replace("Type=notify", "Type=notfy").replace(
-        "Restart=always", "Restart=always # trailing comment"
+    text = (
+        UNIT.read_text()
+        .replace("Type=notify", "Type=notfy")
+        .replace("Restart=always", "Restart=always # trailing comment")
     )
     result = analyze("verify", str(local_copy(tmp_path, text)))
     assert "notfy" in result.stderr and "trailing" in result.stderr
@@ -84,7 +89,8 @@ def test_security_exposure_is_under_threshold(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr
     assert "Overall exposure level" in result.stdout
     bare = "\n".join(
-        l for l in UNIT.read_text().splitlines()
+        l
+        for l in UNIT.read_text().splitlines()
         if l.startswith(("[", "Description", "Type", "ExecStart", "User", "Group", "Restart", "WantedBy"))
     )
     (tmp_path / "bare").mkdir()
