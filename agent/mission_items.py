@@ -89,7 +89,8 @@ class MissionPlan:
 
     def resume_index(self, passes_done: int) -> int:
         """Return the waypoint index to restart at so pass number ``passes_done`` (0-based) is sailed
-        whole: the point just before its start (the end of the turn into it); 0 if all are done."""
+        whole: the point just before its start (the end of the turn into it); when every pass is
+        done, the return leg after the last one."""
         if passes_done >= len(self.pass_order):
             return self.pass_end[self.pass_order[-1]] + 1 if self.pass_order else 0
         return max(self.pass_start[self.pass_order[passes_done]] - 1, 0)

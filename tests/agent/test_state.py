@@ -1,0 +1,70 @@
+"""Unit tests of the durable agent state: atomic writes, migration, refusal of newer files."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from agent import state
+from agent.exceptions import StateError
+
+
+def test_round_trip_and_no_temp_left(tmp_path) -> None:
+    """A saved state loads back equal, and no temp file is left behind."""
+    s = state.StateV1(assignment="{}", version=3, passes_done=2, turning_radius_m=5.0, mission_hash="ab", chunk_first=7)
+    state.save(tmp_path, s)
+    assert state.load(tmp_path) == s
+    assert os.listdir(tmp_path) == ["state.json"]
+
+
+def test_missing_state_is_none(tmp_path) -> None:
+    """No file: no state."""
+    assert state.load(tmp_path) is None
+
+
+def test_torn_temp_file_is_ignored(tmp_path) -> None:
+    """A half-written temp file (a kill -9 during ``save``) is ignored and removed; the last complete
+    state is what loads."""
+    good = state.StateV1(version=1, passes_done=4)
+    state.save(tmp_path, good)
+    (tmp_path / "state.json.tmp").write_bytes(b'{"schema": 1, "passes_do')
+    assert state.load(tmp_path) == good
+    assert not (tmp_path / "state.json.tmp").exists()
+
+
+def test_replace_is_atomic_under_kill(tmp_path, monkeypatch) -> None:
+    """If the process dies between writing the temp file and the rename, the old state survives."""
+    state.save(tmp_path, state.StateV1(version=1))
+
+    def die(*args):
+        raise KeyboardInterrupt("killed")
+
+    monkeypatch.setattr(state.os, "replace", die)
+    with pytest.raises(KeyboardInterrupt):
+        state.save(tmp_path, state.StateV1(version=2))
+    monkeypatch.undo()
+    assert state.load(tmp_path).version == 1
+
+
+def test_migrate_v0(tmp_path) -> None:
+    """An unversioned prototype file (``done`` instead of ``passes_done``) migrates to V1."""
+    (tmp_path / "state.json").write_text(json.dumps({"version": 2, "done": 3, "assignment": None}))
+    s = state.load(tmp_path)
+    assert (s.schema, s.version, s.passes_done, s.mission_hash) == (1, 2, 3, "")
+
+
+def test_newer_schema_is_refused(tmp_path) -> None:
+    """A file from a newer agent is refused, naming both versions."""
+    (tmp_path / "state.json").write_text(json.dumps({"schema": 2, "version": 1}))
+    with pytest.raises(StateError, match="schema 2, newer than this agent understands \\(1\\)"):
+        state.load(tmp_path)
+
+
+@pytest.mark.parametrize("text", ["not json", "[1, 2]", '{"schema": 1, "bogus": 1}', '{"schema": -1}'])
+def test_bad_files_raise_state_error(tmp_path, text: str) -> None:
+    """Corrupt or unknown content raises StateError (a ValueError)."""
+    (tmp_path / "state.json").write_text(text)
+    with pytest.raises(StateError):
+        state.load(tmp_path)
