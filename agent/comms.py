@@ -391,6 +391,7 @@ class BoatComms:
         self._pubs: dict[str, Any] = {}
         self._token: Any = None
         self._online = False
+        self._reconnected = False
         self.reconnects = 0
         self.rejections: list[str] = []
         self._last_telemetry = b""
@@ -404,10 +405,10 @@ class BoatComms:
         return proto.key(self.cfg.fleet, self.cfg.boat, topic)
 
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name=f"comms-{self.cfg.boat}", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=f"comms-{self.cfg.boat}", daemon=False)
         self._thread.start()
 
-    def close(self, timeout: float = 3.0) -> None:
+    def close(self, timeout: float = 6.0) -> None:
         """Stop the thread and close the session (call it in ``finally``)."""
         self._stop.set()
         self._wake.set()
@@ -430,6 +431,12 @@ class BoatComms:
                     self._teardown()
                     next_open = time.monotonic() + backoff
                     backoff = min(backoff * 2, 5.0)
+            if self._reconnected and self._session is not None:
+                self._reconnected = False
+                try:
+                    self._connected()
+                except Exception:  # noqa: BLE001
+                    log.exception("republishing after reconnect failed")
             try:
                 self._tick()  # offline too: events go to the on-disk outbox
             except Exception:  # noqa: BLE001 - one bad iteration must not stop the link
@@ -472,7 +479,7 @@ class BoatComms:
         if session is None:
             return
         self._online = bool(list(session.info.routers_zid()) or list(session.info.peers_zid()))
-        if not self._online:
+        if not self._online or self._stop.is_set():
             return
         try:
             for reply in session.get(self.key("assignment"), timeout=2.0):
@@ -487,9 +494,10 @@ class BoatComms:
         self._flush()
 
     def _on_transport(self, event: Any) -> None:
-        if event.kind == zenoh.SampleKind.PUT:
+        if event.kind == zenoh.SampleKind.PUT:  # handled on the comms thread, not a zenoh one
             self.reconnects += 1
-            threading.Thread(target=self._connected, daemon=True).start()
+            self._reconnected = True
+            self._wake.set()
         else:
             session = self._session
             self._online = bool(

@@ -133,21 +133,34 @@ def boat_acl(fleet: str, boats: Sequence[str], subject: str = "cert_common_names
         "liveliness_query",
         "declare_liveliness_subscriber",
     ]
+    # The shore's own declarations (e.g. a subscriber on flotilla/<fleet>/*/telemetry) must reach the
+    # boats, or a client's publisher never learns that anyone listens and sends nothing. Letting them
+    # out (egress only) grants a boat no right to write or read another boat's keys.
+    shore_decl = {
+        "id": "shore_declarations",
+        "messages": ["declare_subscriber", "declare_queryable", "declare_liveliness_subscriber"],
+        "flows": ["egress"],
+        "permission": "allow",
+        "key_exprs": [f"flotilla/{fleet}/**"],
+    }
     return {
         "enabled": True,
         "default_permission": "deny",
         "rules": [
-            {
-                "id": f"{b}_own",
-                "messages": messages,
-                "flows": ["ingress", "egress"],
-                "permission": "allow",
-                "key_exprs": [f"flotilla/{fleet}/{b}/**"],
-            }
-            for b in boats
+            *(
+                {
+                    "id": f"{b}_own",
+                    "messages": messages,
+                    "flows": ["ingress", "egress"],
+                    "permission": "allow",
+                    "key_exprs": [f"flotilla/{fleet}/{b}/**"],
+                }
+                for b in boats
+            ),
+            shore_decl,
         ],
         "subjects": [{"id": f"{b}_id", subject: [b]} for b in boats],
-        "policies": [{"rules": [f"{b}_own"], "subjects": [f"{b}_id"]} for b in boats],
+        "policies": [{"rules": [f"{b}_own", "shore_declarations"], "subjects": [f"{b}_id"]} for b in boats],
     }
 
 

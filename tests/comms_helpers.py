@@ -122,13 +122,15 @@ def wait_for(pred: Any, timeout: float = 5.0, step: float = 0.02) -> bool:
 
 def start_boat_process(
     boat: str, connect: str, pub: Path, state: Path, *, lease_ms: int = 3000, fleet: str = FLEET,
-    tls: tuple[str, str, str] | None = None,
+    tls: tuple[str, str, str] | None = None, min_radius: float = 0.0,
 ) -> subprocess.Popen[str]:
     """Run ``tests/agent/comms_boat.py`` (BoatComms + FakeAgent) as a real process."""
     cmd = [sys.executable, "-m", "tests.agent.comms_boat", "--fleet", fleet, "--boat", boat, "--connect", connect,
            "--key", str(pub), "--state", str(state), "--lease-ms", str(lease_ms)]
     if tls:
         cmd += ["--tls", ",".join(tls)]
+    if min_radius:
+        cmd += ["--min-radius", str(min_radius)]
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

@@ -26,11 +26,21 @@ def main() -> int:
     p.add_argument("--state", required=True)
     p.add_argument("--lease-ms", type=int, default=3000)
     p.add_argument("--tls", default=None, help="ca,cert,key")
+    p.add_argument("--min-radius", type=float, default=0.0)
     a = p.parse_args()
     signal.signal(signal.SIGTERM, _term)
     tls = TlsOptions(*a.tls.split(",")) if a.tls else None
-    cfg = CommsConfig(fleet=a.fleet, boat=a.boat, shore_public_key=a.key, state_dir=a.state,
-                      connect=[a.connect], lease_ms=a.lease_ms, tls=tls, telemetry_hz=5.0)
+    cfg = CommsConfig(
+        fleet=a.fleet,
+        boat=a.boat,
+        shore_public_key=a.key,
+        state_dir=a.state,
+        connect=[a.connect],
+        lease_ms=a.lease_ms,
+        tls=tls,
+        telemetry_hz=5.0,
+        min_turning_radius_m=a.min_radius,
+    )
     agent = FakeAgent(a.fleet, a.boat)
     comms = BoatComms(cfg, agent)
     comms.start()

@@ -1,0 +1,263 @@
+"""The shore side: `shore assign --fleet 3` to boat processes, Zenoh mTLS and ACL, QGC export, fleet file."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+import zenoh
+
+from common import protocol as proto
+from common.zenoh_config import TlsOptions, boat_acl, build_config
+from shore.certs import make_fleet_certs
+from shore.fleet_comms import ShoreComms
+from shore.fleet_config import FleetConfig
+from shore.plan_file import read_plan, segments
+from tests.comms_helpers import (
+    FLEET,
+    REPO,
+    FakeAgent,
+    free_port,
+    make_keys,
+    start_boat_process,
+    stop,
+    wait_for,
+)
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def _plan_geojson(path: Path, k: int) -> Path:
+    """A tiny k-boat plan in the output contract: per boat a route with two sweep passes."""
+    feats: list[dict[str, Any]] = []
+    for b in range(k):
+        x0 = 2.0002 + 0.0007 * b
+        p1 = [[x0, 41.0004], [x0, 41.0014]]
+        p2 = [[x0 + 0.0003, 41.0014], [x0 + 0.0003, 41.0004]]
+        route = [[x0, 41.0002], *p1, [x0 + 0.00015, 41.00155], *p2, [x0, 41.0002]]
+        boat = f"boat{b + 1}"
+        feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route},
+                      "properties": {"kind": "route", "boat": boat, "length_m": 300.0}})
+        for order, (pid, pts) in enumerate([(2 * b, p1), (2 * b + 1, p2)]):
+            feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": pts},
+                          "properties": {"kind": "pass", "boat": boat, "order": order, "pass_id": pid,
+                                         "pass_type": "sweep", "length_m": 110.0}})
+    feats.append({"type": "Feature", "geometry": None,
+                  "properties": {"kind": "plan", "footprint_m": 10.0, "turning_radius_m": 6.0, "speed_mps": 2.0}})
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    return path
+
+
+def _fleet_file(d: Path, port: int) -> Path:
+    p = d / "fleet.toml"
+    p.write_text(f'fleet = "{FLEET}"\n[zenoh]\nlisten = ["tcp/127.0.0.1:{port}"]\nlease_ms = 2000\n'
+                 '[keys]\nprivate = "shore.key"\npublic = "shore.pub"\n'
+                 '[[boats]]\nid = "boat1"\nturning_radius_m = 6.0\n')
+    return p
+
+
+def _shore(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.run([sys.executable, "-m", "shore.cli", *args], cwd=REPO, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_shore_assign_fleet_3_all_acked(tmp_path: Path) -> None:
+    """`shore assign --fleet 3` (a real process running the router) gives three boat processes their
+    signed assignments; every boat acks, the command prints a line per boat and exits 0; a second
+    shore process (`status --json`) then shows the three boats and their acks."""
+    _, pub = make_keys(tmp_path)
+    port = free_port()
+    cfg = _fleet_file(tmp_path, port)
+    plan = _plan_geojson(tmp_path / "plan.geojson", 3)
+    boats = [start_boat_process(f"boat{i}", f"tcp/127.0.0.1:{port}", pub, tmp_path / f"b{i}", lease_ms=2000)
+             for i in (1, 2, 3)]
+    try:
+        r = _shore("assign", "--fleet", "3", "--config", str(cfg), "--plan", str(plan), "--timeout", "20")
+        assert r.returncode == 0, r.stdout + r.stderr
+        for i in (1, 2, 3):
+            assert f"boat{i}: accepted" in r.stdout
+        assert "3/3 boats accepted" in r.stdout
+        s = _shore("status", "--json", "--config", str(cfg), "--wait", "2.5")
+        assert s.returncode == 0, s.stderr
+        doc = json.loads(s.stdout)
+        by = {b["boat"]: b for b in doc["boats"]}
+        assert set(by) == {"boat1", "boat2", "boat3"}
+        for b in by.values():
+            assert b["alive"] and b["ack"]["accepted"] and b["telemetry"]["mode"] == "auto"
+    finally:
+        codes = [(stop(p), p.stderr.read() if p.stderr else "") for p in boats]
+        assert all(c == 0 for c, _ in codes), [e[-2000:] for c, e in codes if c]
+
+
+def test_shore_assign_reports_rejection_and_timeout(tmp_path: Path) -> None:
+    """A boat whose own turning radius is larger than the plan's rejects it: exit 1 with the reason;
+    with no boat there, the command times out: exit 3."""
+    _, pub = make_keys(tmp_path)
+    port = free_port()
+    cfg = _fleet_file(tmp_path, port)
+    plan = _plan_geojson(tmp_path / "plan.geojson", 2)
+    boat = start_boat_process("boat1", f"tcp/127.0.0.1:{port}", pub, tmp_path / "b1", min_radius=9.0)
+    try:
+        r = _shore("assign", "--fleet", "1", "--config", str(cfg), "--plan", str(plan), "--timeout", "15")
+        assert r.returncode == 1, r.stdout + r.stderr
+        assert "boat1 rejected" in r.stdout and "turning radius" in r.stdout
+        assert "boat1: REJECTED" in r.stdout
+    finally:
+        stop(boat)
+    r = _shore("assign", "--fleet", "2", "--config", str(cfg), "--plan", str(plan), "--timeout", "3")
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "boat2: no ack within 3 s" in r.stdout and "0/2 boats accepted" in r.stdout
+
+
+def _tls_router(certs: Path, port: int, acl: dict[str, Any] | None = None) -> ShoreComms:
+    tls = TlsOptions(str(certs / "ca.pem"), str(certs / "shore.pem"), str(certs / "shore.key"))
+    return ShoreComms(FLEET, private_key=None, listen=[f"tls/127.0.0.1:{port}"], tls=tls, acl=acl)
+
+
+def _tls_client(ca: Path, cert: Path, key: Path, port: int) -> zenoh.Session:
+    return zenoh.open(build_config("client", connect=[f"tls/127.0.0.1:{port}"],
+                                   tls=TlsOptions(str(ca), str(cert), str(key))))
+
+
+def test_mtls_wrong_certificate_cannot_connect(tmp_path: Path) -> None:
+    """With mutual TLS on the shore router, a boat certificate from the fleet CA connects and its
+    telemetry arrives; a certificate from another CA (same CN) cannot open a session."""
+    make_fleet_certs(tmp_path / "fleet", ["boat1"])
+    make_fleet_certs(tmp_path / "rogue", ["boat1"])
+    port = free_port()
+    with _tls_router(tmp_path / "fleet", port) as shore:
+        f = tmp_path / "fleet"
+        good = _tls_client(f / "ca.pem", f / "boat1.pem", f / "boat1.key", port)
+        try:
+            pub = good.declare_publisher(proto.key(FLEET, "boat1", "telemetry"))
+            assert wait_for(lambda: pub.matching_status.matching, 3.0)
+            pub.put(proto.encode(proto.Telemetry(fleet=FLEET, boat="boat1", t=1.0)))
+            assert wait_for(lambda: "boat1" in shore.boats and shore.boats["boat1"].telemetry is not None)
+        finally:
+            good.close()
+        r = tmp_path / "rogue"
+        with pytest.raises(zenoh.ZError):
+            _tls_client(f / "ca.pem", r / "boat1.pem", r / "boat1.key", port).close()
+
+
+def test_acl_boat1_cannot_publish_as_boat2(tmp_path: Path) -> None:
+    """The shore router's Zenoh ACL (subjects = cert CNs) lets boat1 write under flotilla/<fleet>/boat1/**
+    only: its put on boat2's telemetry key is dropped, its own arrives."""
+    f = tmp_path / "fleet"
+    make_fleet_certs(f, ["boat1", "boat2"])
+    port = free_port()
+    with _tls_router(f, port, acl=boat_acl(FLEET, ["boat1", "boat2"])) as shore:
+        s = _tls_client(f / "ca.pem", f / "boat1.pem", f / "boat1.key", port)
+        try:
+            own = s.declare_publisher(proto.key(FLEET, "boat1", "telemetry"))
+            other = s.declare_publisher(proto.key(FLEET, "boat2", "telemetry"))
+            assert wait_for(lambda: own.matching_status.matching, 3.0)
+            for _ in range(5):
+                other.put(proto.encode(proto.Telemetry(fleet=FLEET, boat="boat2", t=2.0)))
+                s.put(proto.key(FLEET, "boat2", "telemetry"), proto.encode(proto.Telemetry(fleet=FLEET, boat="boat2", t=2.0)))
+                own.put(proto.encode(proto.Telemetry(fleet=FLEET, boat="boat1", t=1.0)))
+                time.sleep(0.1)
+            assert wait_for(lambda: "boat1" in shore.boats and shore.boats["boat1"].telemetry is not None, 3.0)
+            time.sleep(0.3)
+            assert "boat2" not in shore.boats or shore.boats["boat2"].telemetry is None
+        finally:
+            s.close()
+
+
+def test_boat_comms_over_mtls(tmp_path: Path) -> None:
+    """BoatComms with its fleet certificate joins a mutual-TLS shore and receives its assignment."""
+    from agent.comms import BoatComms, CommsConfig
+    from tests.comms_helpers import make_assignment
+
+    f = tmp_path / "fleet"
+    make_fleet_certs(f, ["boat1"])
+    key, pub = make_keys(tmp_path)
+    port = free_port()
+    tls_s = TlsOptions(str(f / "ca.pem"), str(f / "shore.pem"), str(f / "shore.key"))
+    with ShoreComms(FLEET, private_key=key, listen=[f"tls/127.0.0.1:{port}"], tls=tls_s,
+                    acl=boat_acl(FLEET, ["boat1"])) as shore:
+        agent = FakeAgent()
+        comms = BoatComms(CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub), state_dir=str(tmp_path / "b"),
+                                      connect=[f"tls/127.0.0.1:{port}"],
+                                      tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key"))),
+                          agent)
+        comms.start()
+        try:
+            [res] = shore.assign({"boat1": (4, make_assignment("boat1", 4))}, timeout_s=10)
+            assert res.accepted, res
+        finally:
+            comms.close()
+
+
+def test_export_qgc_plan_matches_documented_format(tmp_path: Path) -> None:
+    """`shore export` writes one QGroundControl .plan per boat in the documented Plan format
+    (fileType Plan v1, mission v2 of SimpleItem waypoints, ArduPilot boat, geofence v2) and a KML."""
+    plan = _plan_geojson(tmp_path / "plan.geojson", 2)
+    r = _shore("export", str(plan), "--qgc", str(tmp_path / "qgc"), "--kml", str(tmp_path / "routes.kml"))
+    assert r.returncode == 0, r.stderr
+    routes = {br.boat: br for br in read_plan(plan).routes}
+    for boat in ("boat1", "boat2"):
+        doc = json.loads((tmp_path / "qgc" / f"{boat}.plan").read_text())
+        assert doc["fileType"] == "Plan" and doc["version"] == 1 and isinstance(doc["groundStation"], str)
+        m = doc["mission"]
+        assert m["version"] == 2 and m["firmwareType"] == 3 and m["vehicleType"] == 10
+        assert m["cruiseSpeed"] == 2.0 and isinstance(m["hoverSpeed"], (int, float))
+        home = routes[boat].route[0]
+        assert m["plannedHomePosition"] == pytest.approx([home[1], home[0], 0])
+        assert len(m["items"]) == len(routes[boat].route) - 1
+        for i, it in enumerate(m["items"]):
+            assert set(it) == {"AMSLAltAboveTerrain", "Altitude", "AltitudeMode", "autoContinue", "command",
+                               "doJumpId", "frame", "params", "type"}
+            assert it["type"] == "SimpleItem" and it["command"] == 16 and it["frame"] == 3
+            assert it["doJumpId"] == i + 1 and it["autoContinue"] is True and len(it["params"]) == 7
+            lon, lat = routes[boat].route[i + 1]
+            assert it["params"][4:6] == pytest.approx([lat, lon])
+        fence = doc["geoFence"]
+        assert fence["version"] == 2 and fence["circles"] == []
+        [poly] = fence["polygons"]
+        assert poly["inclusion"] is True and poly["version"] == 1 and len(poly["polygon"]) >= 3
+        assert all(40.9 < la < 41.1 and 1.9 < lo < 2.1 for la, lo in poly["polygon"])  # lat, lon order
+        assert doc["rallyPoints"] == {"version": 2, "points": []}
+    kml = (tmp_path / "routes.kml").read_text()
+    assert kml.count("<Placemark>") == 2 and "<coordinates>2.0" in kml
+
+
+def test_plan_segments_cover_route() -> None:
+    """Segments found from a plan file alternate transit/swath/turn and end at the route's last point."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        br = read_plan(_plan_geojson(Path(d) / "p.geojson", 1)).routes[0]
+    segs = segments(br.route, br.passes)
+    assert [s[0] for s in segs] == ["transit", "swath", "turn", "swath", "transit"]
+    assert segs[-1][2] == len(br.route) - 1
+
+
+def test_fleet_file_defaults(tmp_path: Path) -> None:
+    """--fleet K takes the file's first boats and adds boat<i> with the defaults; missing keys default."""
+    cfg = FleetConfig.from_file(_fleet_file(tmp_path, 7447))
+    assert cfg.fleet == FLEET and cfg.listen == ("tcp/127.0.0.1:7447",) and cfg.lease_ms == 2000
+    assert cfg.private_key == str(tmp_path / "shore.key")
+    boats = cfg.boats_for(3)
+    assert [b.id for b in boats] == ["boat1", "boat2", "boat3"]
+    assert boats[1].turning_radius_m == cfg.turning_radius_m and boats[1].start is None
+    example = FleetConfig.from_file(REPO / "shore" / "fleet.example.toml")
+    assert [b.id for b in example.boats_for(2)] == ["boat1", "boat2"]
+    assert FleetConfig.from_file(None).mode == "router"
+
+
+def test_keygen_writes_private_key_0600(tmp_path: Path) -> None:
+    """`shore keygen` writes shore.key mode 0600 and shore.pub, and refuses to overwrite without --force."""
+    r = _shore("keygen", "--out", str(tmp_path / "k"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "k" / "shore.key").stat().st_mode & 0o777 == 0o600
+    assert (tmp_path / "k" / "shore.pub").exists()
+    again = _shore("keygen", "--out", str(tmp_path / "k"))
+    assert again.returncode == 2 and "--force" in again.stderr
