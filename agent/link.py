@@ -112,7 +112,7 @@ class Link:
         if self.m is not None:
             try:
                 self.m.close()
-            except Exception as error:  # closing a dead device may fail again: nothing to do about it
+            except Exception as error:  # noqa: BLE001  # closing a dead device may fail again; nothing to do
                 log.debug("closing %s: %s", self.connection, error)
             self.m = None
 
@@ -200,7 +200,12 @@ class Link:
             self._next_own_hb = now + HEARTBEAT_PERIOD_S
             self.send(
                 mavlink.MAVLink_heartbeat_message(
-                    mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+                    mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                    mavlink.MAV_AUTOPILOT_INVALID,
+                    0,
+                    0,
+                    mavlink.MAV_STATE_ACTIVE,
+                    3,
                 )
             )
 
@@ -217,9 +222,10 @@ class Link:
             return None
         if self.target_system and msg.get_srcSystem() != self.target_system:
             return None
-        if is_autopilot_heartbeat(msg):
-            if not self.target_component or msg.get_srcComponent() == self.target_component:
-                self.last_heartbeat, self.last_heartbeat_t = msg, time.monotonic()
+        if is_autopilot_heartbeat(msg) and (
+            not self.target_component or msg.get_srcComponent() == self.target_component
+        ):
+            self.last_heartbeat, self.last_heartbeat_t = msg, time.monotonic()
         self.messages += 1
         try:
             self.on_message(msg)
@@ -241,7 +247,11 @@ class Link:
 
     # ----------------------------------------------------------------- commands
     def command(
-        self, command: int, *params: float, timeout_s: float = COMMAND_TIMEOUT_S, retries: int = COMMAND_RETRIES
+        self,
+        command: int,
+        *params: float,
+        timeout_s: float = COMMAND_TIMEOUT_S,
+        retries: int = COMMAND_RETRIES,
     ) -> int:
         """Send COMMAND_LONG until its COMMAND_ACK arrives (confirmation counts up on resends).
 
@@ -279,9 +289,27 @@ class Link:
         )
         if self.mode == name:
             return
-        if self.wait("HEARTBEAT", timeout_s, lambda hb: is_autopilot_heartbeat(hb) and hb.custom_mode == mode) is None:
+        if (
+            self.wait(
+                "HEARTBEAT", timeout_s, lambda hb: is_autopilot_heartbeat(hb) and hb.custom_mode == mode
+            )
+            is None
+        ):
             raise LinkTimeout(f"Mode {name} acknowledged but not reported within {timeout_s} s.")
 
-    def arm(self, arm: bool = True) -> None:
-        """Arm (or disarm) the vehicle."""
-        self.command_ok(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0, what="arm" if arm else "disarm")
+    def arm(self, arm: bool = True, timeout_s: float = 3.0) -> None:
+        """Arm (or disarm) the vehicle and confirm it from the heartbeat."""
+        self.command_ok(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0, what="arm" if arm else "disarm"
+        )
+        if self.armed == arm:
+            return
+        flag = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+
+        def confirmed(hb: Any) -> bool:
+            return is_autopilot_heartbeat(hb) and bool(hb.base_mode & flag) == arm
+
+        if self.wait("HEARTBEAT", timeout_s, confirmed) is None:
+            raise LinkTimeout(
+                f"{'Arming' if arm else 'Disarming'} acknowledged but not reported within {timeout_s} s."
+            )

@@ -31,6 +31,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from itertools import pairwise
 from typing import Any
 
 from common.assignment import Assignment, decode, encode
@@ -140,7 +141,9 @@ class Agent:
     ) -> None:
         self.config = config
         mc = config.mavlink
-        self.link = link or Link(mc.connection, mc.baud, mc.source_system, mc.source_component, mc.heartbeat_timeout_s)
+        self.link = link or Link(
+            mc.connection, mc.baud, mc.source_system, mc.source_component, mc.heartbeat_timeout_s
+        )
         self.link.on_message = self._on_message
         self.watchdog = watchdog or _hold
         self.on_ready = on_ready or _hold
@@ -176,7 +179,9 @@ class Agent:
         except StateError as error:
             if "newer" in str(error):
                 raise
-            log.error("state in %s unusable (%s); starting without an assignment", self.config.state_dir, error)
+            log.error(
+                "state in %s unusable (%s); starting without an assignment", self.config.state_dir, error
+            )
             return
         if loaded is None or loaded.assignment is None:
             self.state = loaded or durable.StateV1()
@@ -220,8 +225,7 @@ class Agent:
             reason = f"assignment expired at {assignment.expires_at:.0f} (now {self.clock():.0f})"
         elif assignment.turning_radius_m < c.turning_radius_m - 1e-9:
             reason = (
-                f"turning radius {assignment.turning_radius_m} m is below this boat's "
-                f"{c.turning_radius_m} m"
+                f"turning radius {assignment.turning_radius_m} m is below this boat's {c.turning_radius_m} m"
             )
         if reason:
             self._event("rejected", version=assignment.version, reason=reason)
@@ -256,7 +260,7 @@ class Agent:
             hist = list(self._positions)
         if not hist or t_monotonic < hist[0][0] or t_monotonic > hist[-1][0] + 2.0:
             return None
-        for (t0, la0, lo0), (t1, la1, lo1) in zip(hist, hist[1:]):
+        for (t0, la0, lo0), (t1, la1, lo1) in pairwise(hist):
             if t0 <= t_monotonic <= t1:
                 f = (t_monotonic - t0) / (t1 - t0) if t1 > t0 else 0.0
                 return la0 + f * (la1 - la0), lo0 + f * (lo1 - lo0)
@@ -338,7 +342,9 @@ class Agent:
             if end is None or end > seq:
                 break
             done += 1
-            self._event("pass_done", pass_id=plan.pass_order[done - 1], passes_done=done, total=len(plan.pass_order))
+            self._event(
+                "pass_done", pass_id=plan.pass_order[done - 1], passes_done=done, total=len(plan.pass_order)
+            )
         if done != self.state.passes_done:
             self._save(passes_done=done)
 
@@ -476,13 +482,17 @@ class Agent:
                 if error.result != mavlink.MAV_MISSION_NO_SPACE or len(mission.items) <= MIN_CAPACITY:
                     raise
                 self.capacity = max(MIN_CAPACITY, (3 * len(mission.items)) // 4)
-                log.warning("autopilot has no space for %d items; chunks of %d", len(mission.items), self.capacity)
+                log.warning(
+                    "autopilot has no space for %d items; chunks of %d", len(mission.items), self.capacity
+                )
                 mission = window(self.plan, mission.first, self.capacity)
         if after_ack is not None:
             after_ack(mission)
         got = proto.download(self.link)
         if mission_hash(got) != mission.hash:
-            raise MissionMismatch(f"Mission read back ({len(got)} items) differs from the {len(mission.items)} sent.")
+            raise MissionMismatch(
+                f"Mission read back ({len(got)} items) differs from the {len(mission.items)} sent."
+            )
         return mission
 
     def _sync(self) -> None:
@@ -519,7 +529,9 @@ class Agent:
                 return
         target = mission.seq_of(plan.resume_index(self.state.passes_done))
         if target is None:  # the held chunk does not contain the resume point: send the right one
-            self.mission = mission = self._upload(window(plan, plan.resume_index(self.state.passes_done), self.capacity))
+            self.mission = mission = self._upload(
+                window(plan, plan.resume_index(self.state.passes_done), self.capacity)
+            )
             target = FIRST_SEQ
         self._start(mission, 1 if target == FIRST_SEQ else target)
 

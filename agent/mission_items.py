@@ -202,13 +202,11 @@ def build_plan(
     missing = [pid for pid in order if pid not in starts or pid not in ends]
     if missing:
         raise ValueError(f"Expected a swath segment for every pass; passes {missing} have none.")
-    return MissionPlan(
-        (lat0, lon0), assignment.speed_mps, tuple(waypoints), order, starts, ends
-    )
+    return MissionPlan((lat0, lon0), assignment.speed_mps, tuple(waypoints), order, starts, ends)
 
 
 def _e7(deg: float) -> int:
-    return int(round(deg * 1e7))
+    return round(deg * 1e7)
 
 
 def home_item(lat: float, lon: float) -> Item:
@@ -218,7 +216,9 @@ def home_item(lat: float, lon: float) -> Item:
 
 def speed_item(speed_mps: float) -> Item:
     """Return DO_CHANGE_SPEED: param1 1 = ground speed, param2 the speed, param3 -1 = throttle unchanged."""
-    return Item(mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_FRAME_MISSION, param1=1.0, param2=speed_mps, param3=-1.0)
+    return Item(
+        mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_FRAME_MISSION, param1=1.0, param2=speed_mps, param3=-1.0
+    )
 
 
 def waypoint_item(lat: float, lon: float) -> Item:
@@ -238,7 +238,9 @@ def window(plan: MissionPlan, first: int = 0, capacity: int | None = None) -> Mi
         raise ValueError(f"Expected capacity >= {MIN_CAPACITY} items, got {capacity!r}.")
     if not 0 <= first < len(plan.waypoints):
         raise ValueError(f"Expected first in 0..{len(plan.waypoints) - 1}, got {first!r}.")
-    last = len(plan.waypoints) if capacity is None else min(len(plan.waypoints), first + capacity - FIRST_WP_SEQ)
+    last = (
+        len(plan.waypoints) if capacity is None else min(len(plan.waypoints), first + capacity - FIRST_WP_SEQ)
+    )
     items = [home_item(*plan.home), speed_item(plan.speed_mps)]
     progress: dict[int, tuple[int, bool]] = {}
     for w in plan.waypoints[first:last]:
@@ -269,7 +271,16 @@ def fence_items(geofence: Sequence[Sequence[tuple[float, float]]]) -> list[Item]
             else mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
         )
         for lon, lat in pts:
-            out.append(Item(cmd, mavlink.MAV_FRAME_GLOBAL_INT, _e7(lat), _e7(lon), param1=float(len(pts)), mission_type=FENCE))
+            out.append(
+                Item(
+                    cmd,
+                    mavlink.MAV_FRAME_GLOBAL_INT,
+                    _e7(lat),
+                    _e7(lon),
+                    param1=float(len(pts)),
+                    mission_type=FENCE,
+                )
+            )
     return out
 
 

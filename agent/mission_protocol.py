@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -49,7 +49,7 @@ def to_message(item: Item, seq: int, target_system: int, target_component: int) 
 def from_message(msg: Any) -> Item:
     """Return the ``Item`` of a MISSION_ITEM_INT (or legacy MISSION_ITEM, degrees)."""
     if msg.get_type() == "MISSION_ITEM":
-        x, y = int(round(msg.x * 1e7)), int(round(msg.y * 1e7))
+        x, y = round(msg.x * 1e7), round(msg.y * 1e7)
     else:
         x, y = int(msg.x), int(msg.y)
     return Item(
@@ -62,6 +62,13 @@ def from_message(msg: Any) -> Item:
 def _extra_s(link: Link) -> float:
     """Serialisation time of a request and its item on a paced serial link (0 for sockets)."""
     return 2 * 60 * 10 / link.baud if link.is_serial and link.baud else 0.0
+
+
+def _of_type(mission_type: int) -> Callable[[Any], bool]:
+    def same(msg: Any) -> bool:
+        return int(getattr(msg, "mission_type", MISSION)) == mission_type
+
+    return same
 
 
 def upload(link: Link, items: Sequence[Item], mission_type: int = MISSION) -> float:
@@ -80,7 +87,7 @@ def upload(link: Link, items: Sequence[Item], mission_type: int = MISSION) -> fl
 
     t0 = time.monotonic()
     ts, tc, n = link.target_system, link.target_component, len(items)
-    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type
+    same = _of_type(mission_type)
     req = None
     for _ in range(RETRIES + 1):
         link.send(mavlink.MAVLink_mission_count_message(ts, tc, n, mission_type))
@@ -105,18 +112,22 @@ def upload(link: Link, items: Sequence[Item], mission_type: int = MISSION) -> fl
             log.warning("item %d NACKed (%s), try %d", last_sent, result_name(req.type), nacks[last_sent])
             if nacks[last_sent] >= RETRIES:
                 raise MissionRejected(
-                    f"Autopilot rejected mission item {last_sent} of {n}: {result_name(req.type)}.", int(req.type)
+                    f"Autopilot rejected mission item {last_sent} of {n}: {result_name(req.type)}.",
+                    int(req.type),
                 )
             nxt = link.wait(REQUESTS, TIMEOUT_DEFAULT_S + _extra_s(link), same)
             if nxt is None:
                 raise MissionRejected(
-                    f"Upload ended after item {last_sent} was rejected: {result_name(req.type)}.", int(req.type)
+                    f"Upload ended after item {last_sent} was rejected: {result_name(req.type)}.",
+                    int(req.type),
                 )
             req = nxt
             continue
         seq = int(req.seq)
         if not 0 <= seq < n:
-            raise MissionRejected(f"Autopilot requested item {seq} of a {n}-item mission.", mavlink.MAV_MISSION_INVALID_SEQUENCE)
+            raise MissionRejected(
+                f"Autopilot requested item {seq} of a {n}-item mission.", mavlink.MAV_MISSION_INVALID_SEQUENCE
+            )
         timeout = (TIMEOUT_DEFAULT_S if seq == n - 1 else 4 * TIMEOUT_ITEM_S) + _extra_s(link)
         nxt = None
         for _ in range(RETRIES + 1):
@@ -139,7 +150,7 @@ def download(link: Link, mission_type: int = MISSION) -> list[Item]:
         No MISSION_COUNT, or an item missing after ``RETRIES`` requests.
     """
     ts, tc = link.target_system, link.target_component
-    same = lambda msg: int(getattr(msg, "mission_type", MISSION)) == mission_type
+    same = _of_type(mission_type)
     count = None
     for _ in range(RETRIES + 1):
         link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, mission_type))
@@ -151,17 +162,21 @@ def download(link: Link, mission_type: int = MISSION) -> list[Item]:
     items: list[Item] = []
     for seq in range(int(count.count)):
         msg = None
+
+        def is_item(m: Any, seq: int = seq) -> bool:
+            return same(m) and int(m.seq) == seq
+
         for _ in range(RETRIES + 1):
             link.send(mavlink.MAVLink_mission_request_int_message(ts, tc, seq, mission_type))
             msg = link.wait(
-                ("MISSION_ITEM_INT", "MISSION_ITEM"),
-                4 * TIMEOUT_ITEM_S + _extra_s(link),
-                lambda m, s=seq: same(m) and int(m.seq) == s,
+                ("MISSION_ITEM_INT", "MISSION_ITEM"), 4 * TIMEOUT_ITEM_S + _extra_s(link), is_item
             )
             if msg is not None:
                 break
         if msg is None:
-            raise LinkTimeout(f"Mission item {seq} of {count.count} not received after {RETRIES + 1} requests.")
+            raise LinkTimeout(
+                f"Mission item {seq} of {count.count} not received after {RETRIES + 1} requests."
+            )
         items.append(from_message(msg))
     link.send(mavlink.MAVLink_mission_ack_message(ts, tc, mavlink.MAV_MISSION_ACCEPTED, mission_type))
     return items
@@ -172,7 +187,9 @@ def clear(link: Link, mission_type: int = MISSION) -> None:
     ts, tc = link.target_system, link.target_component
     for _ in range(RETRIES + 1):
         link.send(mavlink.MAVLink_mission_clear_all_message(ts, tc, mission_type))
-        ack = link.wait("MISSION_ACK", TIMEOUT_DEFAULT_S + _extra_s(link), lambda a: a.mission_type == mission_type)
+        ack = link.wait(
+            "MISSION_ACK", TIMEOUT_DEFAULT_S + _extra_s(link), lambda a: a.mission_type == mission_type
+        )
         if ack is not None:
             if ack.type != mavlink.MAV_MISSION_ACCEPTED:
                 raise MissionRejected(f"Clear refused: {result_name(ack.type)}.", int(ack.type))

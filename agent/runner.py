@@ -26,7 +26,10 @@ log = logging.getLogger(__name__)
 
 
 def run_agent(
-    config: Any, assignment_path: str | Path | None = None, stop: threading.Event | None = None, notifier: Any = None
+    config: Any,
+    assignment_path: str | Path | None = None,
+    stop: threading.Event | None = None,
+    notifier: Any = None,
 ) -> int:
     """Run the agent until ``stop`` is set; return the exit code (0 on a clean stop).
 
@@ -58,7 +61,9 @@ def run_agent(
     )
     if assignment_path is not None:
         ack = agent.accept(decode(Path(assignment_path).read_bytes()))
-        log.log(logging.INFO if ack.accepted else logging.WARNING, "assignment v%d: %s", ack.version, ack.reason)
+        log.log(
+            logging.INFO if ack.accepted else logging.WARNING, "assignment v%d: %s", ack.version, ack.reason
+        )
     sonar = _attach_sonar(config, agent)
     try:
         agent.run(stop)
@@ -88,7 +93,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--config", required=True, type=Path)
     parser.add_argument("--assignment", type=Path)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
     logging.Formatter.converter = time.gmtime
     try:
         from .config import AgentConfig

@@ -35,7 +35,11 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
 
 
 def box_assignment(
-    size_m: float = 60.0, footprint_m: float = 15.0, radius_m: float = 5.0, version: int = 1, speed_mps: float = 3.0
+    size_m: float = 60.0,
+    footprint_m: float = 15.0,
+    radius_m: float = 5.0,
+    version: int = 1,
+    speed_mps: float = 3.0,
 ) -> Assignment:
     """Plan a ``size_m`` square of open water 30 m north-east of HOME (passes ``size_m / footprint_m``)
     and return boat1's assignment (fleet "f1")."""
@@ -45,9 +49,10 @@ def box_assignment(
     cover = box(lon0, lat0, lon0 + dlon, lat0 + dlat)
     area = make_area(cover, cover.buffer(0.003))
     x, y = area.frame.to_local_xy([HOME.lon], [HOME.lat])
-    plan = plan_coverage(area, Boat(footprint_m, radius_m, speed_mps), Pose(float(x[0]), float(y[0]), math.pi / 2))
+    plan = plan_coverage(
+        area, Boat(footprint_m, radius_m, speed_mps), Pose(float(x[0]), float(y[0]), math.pi / 2)
+    )
     return assignments_from_plan(plan, "f1", version, 3600.0)[0]
-
 
 
 def make_config(tmp: Path, connection: str, **mavlink: Any) -> AgentConfig:
@@ -101,5 +106,3 @@ class Running:
         self.stop_event.set()
         self.thread.join(10)
         self.agent.link.close()
-
-

@@ -170,7 +170,9 @@ def test_nacking_autopilot_gives_clear_error(make_sim, run_agent, tmp_path, assi
     real = sitl.mission.validate
 
     def refuse_5(item: Any, mission_type: int) -> int:
-        return sitl.mission.mavlink.MAV_MISSION_INVALID_PARAM5_X if item.seq == 5 else real(item, mission_type)
+        return (
+            sitl.mission.mavlink.MAV_MISSION_INVALID_PARAM5_X if item.seq == 5 else real(item, mission_type)
+        )
 
     monkeypatch.setattr(sitl.mission, "validate", refuse_5)
     sim = make_sim()

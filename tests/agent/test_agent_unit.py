@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace as dc_replace
-
 import msgspec
 import pytest
 from agent_helpers import make_config

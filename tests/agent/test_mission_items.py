@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -14,8 +15,8 @@ from agent.mission_items import (
     douglas_peucker,
     fence_items,
     is_last_window,
-    mission_hash,
     mavlink,
+    mission_hash,
     window,
 )
 
@@ -27,7 +28,7 @@ def test_douglas_peucker_keeps_arc_within_tolerance() -> None:
     pts = np.column_stack([5 * np.cos(t), 5 * np.sin(t)])
     keep = douglas_peucker(pts, 0.5)
     assert keep[0] == 0 and keep[-1] == 32 and 4 <= len(keep) <= 9
-    for a, b in zip(keep, keep[1:]):
+    for a, b in pairwise(keep):
         p, q = pts[a], pts[b]
         d = q - p
         for r in pts[a:b]:
@@ -62,7 +63,9 @@ def test_mission_layout(assignment) -> None:
 
 def test_tighter_tolerance_keeps_more_turn_points(assignment) -> None:
     """Thinning is governed by the tolerance: 0.1 m keeps more waypoints than 1 m."""
-    assert len(build_plan(assignment, tolerance_m=0.1).waypoints) > len(build_plan(assignment, tolerance_m=1.0).waypoints)
+    assert len(build_plan(assignment, tolerance_m=0.1).waypoints) > len(
+        build_plan(assignment, tolerance_m=1.0).waypoints
+    )
 
 
 def test_windows_cover_the_plan(assignment) -> None:
@@ -86,7 +89,11 @@ def test_resume_index_restarts_before_the_unfinished_pass(assignment) -> None:
     plan = build_plan(assignment)
     for k, pid in enumerate(plan.pass_order):
         assert plan.resume_index(k) == plan.pass_start[pid] - 1
-    assert plan.resume_index(len(plan.pass_order)) == plan.pass_end[plan.pass_order[-1]] + 1 < len(plan.waypoints)
+    assert (
+        plan.resume_index(len(plan.pass_order))
+        == plan.pass_end[plan.pass_order[-1]] + 1
+        < len(plan.waypoints)
+    )
 
 
 def test_hash_ignores_home_and_what_ardupilot_rewrites(assignment) -> None:
@@ -98,7 +105,9 @@ def test_hash_ignores_home_and_what_ardupilot_rewrites(assignment) -> None:
     items = list(m.items)
     moved_home = [replace(items[0], x=items[0].x + 1000)] + items[1:]
     assert mission_hash(moved_home) == m.hash
-    stored = [replace(i, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) if s >= 2 else i for s, i in enumerate(items)]
+    stored = [
+        replace(i, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) if s >= 2 else i for s, i in enumerate(items)
+    ]
     assert mission_hash(stored) == m.hash
     moved = items[:5] + [replace(items[5], x=items[5].x + 1)] + items[6:]
     assert mission_hash(moved) != m.hash
@@ -124,5 +133,8 @@ def test_fence_items() -> None:
         mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
     ] * 3
     assert [i.param1 for i in items] == [4.0] * 4 + [3.0] * 3
-    assert all(i.mission_type == mavlink.MAV_MISSION_TYPE_FENCE and i.frame == mavlink.MAV_FRAME_GLOBAL_INT for i in items)
+    assert all(
+        i.mission_type == mavlink.MAV_MISSION_TYPE_FENCE and i.frame == mavlink.MAV_FRAME_GLOBAL_INT
+        for i in items
+    )
     assert (items[1].x, items[1].y) == (590000000, 100100000)

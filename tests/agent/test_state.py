@@ -13,7 +13,9 @@ from agent.exceptions import StateError
 
 def test_round_trip_and_no_temp_left(tmp_path) -> None:
     """A saved state loads back equal, and no temp file is left behind."""
-    s = state.StateV1(assignment="{}", version=3, passes_done=2, turning_radius_m=5.0, mission_hash="ab", chunk_first=7)
+    s = state.StateV1(
+        assignment="{}", version=3, passes_done=2, turning_radius_m=5.0, mission_hash="ab", chunk_first=7
+    )
     state.save(tmp_path, s)
     assert state.load(tmp_path) == s
     assert os.listdir(tmp_path) == ["state.json"]
