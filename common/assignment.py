@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Literal
 
 import msgspec
@@ -225,3 +226,16 @@ def assignments_from_plan(
             )
         )
     return out
+
+
+def write_assignments(assignments: list[Assignment], directory: str | Path) -> list[Path]:
+    """Write each assignment to ``DIR/<fleet>-<boat>-v<version>.json`` (for ``agent run --assignment``);
+    return the paths. Meant for a ``shore plan --assignments DIR`` option."""
+    out_dir = Path(directory)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for a in assignments:
+        path = out_dir / f"{a.fleet}-{a.boat}-v{a.version}.json"
+        path.write_bytes(encode(a))
+        paths.append(path)
+    return paths

@@ -187,3 +187,41 @@ def test_nacking_autopilot_gives_clear_error(make_sim, run_agent, tmp_path, assi
     snap = agent.snapshot()
     assert snap.link_ok and "item 5" in snap.fault and snap.lat is not None
     assert not sim.state(1)["armed"]
+
+
+def test_geofence_pause_resume_abort(make_sim, run_agent, tmp_path, assignment) -> None:
+    """A geofence goes up as FENCE_POLYGON_VERTEX_INCLUSION items beside the mission; ``pause`` holds
+    the boat (HOLD, still armed, no false reboot alarm), ``resume`` carries on in AUTO, ``abort`` sends
+    it home in RTL."""
+    import msgspec
+
+    lon, lat = HOME.lon, HOME.lat
+    ring = [
+        (lon - 0.002, lat - 0.002),
+        (lon + 0.004, lat - 0.002),
+        (lon + 0.004, lat + 0.004),
+        (lon - 0.002, lat + 0.004),
+    ]
+    fenced = msgspec.structs.replace(assignment, geofence=[ring])
+    sim = make_sim()
+    agent = Agent(make_config(tmp_path, client_device(sim)))
+    assert agent.accept(fenced).accepted
+    run = run_agent(agent)
+    assert run.wait_for(lambda: "started" in run.kinds(), 20)
+    fence = sim.vehicle(1).mission.plans[1]
+    assert [(i.command, i.param1) for i in fence] == [(mavlink_fence_inclusion(), 4.0)] * 4
+    agent.command("pause")
+    assert run.wait_for(lambda: sim.state(1)["mode"] == "HOLD", 10)
+    time.sleep(0.5)
+    assert sim.state(1)["armed"] and "autopilot_reset" not in run.kinds()
+    agent.command("resume")
+    assert run.wait_for(lambda: sim.state(1)["mode"] == "AUTO", 10)
+    assert run.wait_for(lambda: agent.snapshot().passes_done >= 1, 30)
+    agent.command("abort")
+    assert run.wait_for(lambda: sim.state(1)["mode"] == "RTL", 10)
+    assert [e.detail["name"] for e in run.events if e.kind == "command"] == ["pause", "resume", "abort"]
+
+
+def mavlink_fence_inclusion() -> int:
+    """MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION."""
+    return sitl.mission.mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION

@@ -94,3 +94,11 @@ def test_position_interpolation(tmp_path) -> None:
     lat, lon = agent.position_at(10.5)
     assert lat == pytest.approx(59.0005) and lon == pytest.approx(10.001)
     assert agent.position_at(9.0) is None and agent.position_at(20.0) is None
+
+
+def test_write_assignments(tmp_path, assignment) -> None:
+    """``write_assignments`` writes one decodable file per boat, named fleet-boat-vN.json."""
+    from common.assignment import write_assignments
+
+    (path,) = write_assignments([assignment], tmp_path / "out")
+    assert path.name == "f1-boat1-v1.json" and decode(path.read_bytes()) == assignment
