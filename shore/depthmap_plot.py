@@ -1,0 +1,81 @@
+"""Draw the depth map (``depth.png``) and its uncertainty (``uncertainty.png``) in local metres."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+if TYPE_CHECKING:
+    from .depthmap_build import DepthGrid
+
+MAX_TRACK_POINTS = 20000  # per boat, drawn; the track is decimated beyond this
+TRACK_BREAK_M = 25.0  # a jump longer than this between soundings starts a new line
+
+
+def _axes(title: str) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 7), dpi=120)
+    ax.set_title(title)
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_aspect("equal")
+    return fig, ax
+
+
+def _outline(ax: Any, area_m: BaseGeometry) -> None:
+    for poly in getattr(area_m, "geoms", [area_m]):
+        for ring in [poly.exterior, *poly.interiors]:
+            x, y = ring.xy
+            ax.plot(x, y, color="black", linewidth=1.0)
+
+
+def _tracks(ax: Any, xy: NDArray[np.float64], boat: NDArray[np.str_], alpha: float) -> None:
+    colours = ["tab:red", "tab:orange", "white", "tab:pink", "tab:cyan", "yellow", "tab:brown", "tab:gray"]
+    for k, name in enumerate(np.unique(boat)):
+        p = xy[boat == name]
+        step = max(1, len(p) // MAX_TRACK_POINTS)
+        p = p[::step]
+        jump = np.hypot(*np.diff(p, axis=0).T) > TRACK_BREAK_M * step
+        line = np.insert(p, np.flatnonzero(jump) + 1, np.nan, axis=0)  # NaN breaks the line
+        ax.plot(line[:, 0], line[:, 1], color=colours[k % len(colours)], linewidth=0.6, alpha=alpha,
+                label=str(name))  # fmt: skip
+    ax.legend(loc="upper right", fontsize="small", framealpha=0.7)
+
+
+def plot_depth(path: Path, grid: DepthGrid, area_m: BaseGeometry, xy: NDArray[np.float64],
+               boat: NDArray[np.str_]) -> None:  # fmt: skip
+    """Depth (metres below the surface) with contours, the boats' tracks and the outline."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = _axes("Depth (GP mean), metres below the surface")
+    mesh = ax.pcolormesh(grid.x, grid.y, grid.depth_m, cmap="viridis_r", shading="nearest")
+    if np.count_nonzero(np.isfinite(grid.depth_m)) > 3:
+        cs = ax.contour(grid.x, grid.y, grid.depth_m, levels=10, colors="black", linewidths=0.5, alpha=0.7)
+        ax.clabel(cs, fontsize=7, fmt="%.1f")
+    _tracks(ax, xy, boat, 0.6)
+    _outline(ax, area_m)
+    fig.colorbar(mesh, ax=ax, label="depth below the surface (m)", shrink=0.8)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_uncertainty(path: Path, grid: DepthGrid, area_m: BaseGeometry, xy: NDArray[np.float64],
+                     boat: NDArray[np.str_]) -> None:  # fmt: skip
+    """The GP's standard deviation: low along the tracks, high in the gaps."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = _axes("Depth uncertainty (GP standard deviation), metres")
+    mesh = ax.pcolormesh(grid.x, grid.y, grid.std_m, cmap="magma", shading="nearest")
+    _tracks(ax, xy, boat, 0.25)
+    _outline(ax, area_m)
+    fig.colorbar(mesh, ax=ax, label="standard deviation of the depth (m)", shrink=0.8)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
