@@ -185,6 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     from shore.commands_fleet import add_fleet_commands  # fleet comms: keygen, assign, status, ...
 
     add_fleet_commands(sub)
+    from shore.depthmap_cli import add_depthmap_command  # depth map from the boats' sonar logs
+
+    add_depthmap_command(sub)
     return parser
 
 
@@ -402,6 +405,10 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.command in FLEET_COMMANDS:
             return run_fleet_command(args)
+        if args.command == "depthmap":
+            from shore.depthmap_cli import run_depthmap
+
+            return run_depthmap(args)
         if args.command == "plan":
             _cmd_plan(args)
         else:
