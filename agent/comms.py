@@ -283,11 +283,17 @@ def to_telemetry(fleet: str, boat: str, snap: Any) -> proto.Telemetry:
     else:
         src = {n: getattr(snap, n) for n in _TELEMETRY_FIELDS if hasattr(snap, n)}
     aliases = {"heading": "heading_deg", "speed": "speed_mps", "cross_track_m": "xte_m", "xte": "xte_m",
-               "radius_m": "turning_radius_m", "time": "t"}
+               "radius_m": "turning_radius_m", "time": "t", "version": "assignment_version"}
     for a, b in aliases.items():
         if a in src and b not in src:
             src[b] = src[a]
-    kw = {k: src[k] for k in _TELEMETRY_FIELDS if k in src and k != "link"}
+    sonar = src.get("sonar")
+    if isinstance(sonar, dict):  # agent.mission.Telemetry.sonar: the sonar logger's counters
+        src.setdefault("sonar_fixes", int(sonar.get("good", sonar.get("fixes", 0))))
+        src.setdefault("sonar_errors", int(sum(v for k, v in sonar.items() if k not in ("good", "fixes", "reconnects"))))
+    if src.get("finished"):
+        src["mode"] = src.get("mode") or "finished"
+    kw = {k: src[k] for k in _TELEMETRY_FIELDS if k in src and k != "link" and src[k] is not None}
     kw.setdefault("t", time.time())
     return msgspec.convert(kw | {"fleet": fleet, "boat": boat}, proto.Telemetry, strict=False)
 
@@ -527,14 +533,21 @@ class BoatComms:
             dict(e) if isinstance(e, dict) else vars(e)
         )
         kind = str(src.get("kind", "fault"))
+        detail = src.get("detail", "")
+        data = {k: v for k, v in src.items() if k not in ("kind", "t", "time", "detail", "seq")}
+        if isinstance(detail, dict):  # agent.mission.Event.detail is plain data
+            data.update(detail)
+            detail = ""
+        if kind not in proto.EVENT_KINDS:
+            data["kind"], kind, detail = kind, "fault", f"unknown event kind {kind!r} {detail}".strip()
         return proto.Event(
             fleet=self.cfg.fleet,
             boat=self.cfg.boat,
             seq=seq,
             t=float(src.get("t", src.get("time", self.clock()))),
-            kind=kind if kind in proto.EVENT_KINDS else "fault",
-            detail=str(src.get("detail", "" if kind in proto.EVENT_KINDS else f"unknown event kind {kind}")),
-            data={k: v for k, v in src.items() if k not in ("kind", "t", "time", "detail", "seq")},
+            kind=kind,
+            detail=str(detail),
+            data=msgspec.to_builtins(data),
         )
 
     def _flush(self) -> None:

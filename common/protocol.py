@@ -44,6 +44,9 @@ EVENT_KINDS = (
     "rejected",
     "link_up",
     "link_down",
+    "link_lost",
+    "chunk",
+    "command",
 )
 COMMAND_ACTIONS = ("pause", "resume", "abort")
 
