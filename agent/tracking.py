@@ -76,14 +76,21 @@ class Leg:
         a, b = self.points[:-1], self.points[1:]
         d = b - a
         l2 = np.maximum((d**2).sum(axis=1), 1e-12)
-        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2, 0.0, 1.0)
+        raw = ((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / l2
+        t = np.clip(raw, 0.0, 1.0)
         px, py = a[:, 0] + t * d[:, 0], a[:, 1] + t * d[:, 1]
         dist = np.hypot(x - px, y - py)
         i = int(np.argmin(dist))
-        side = d[i, 0] * (y - a[i, 1]) - d[i, 1] * (x - a[i, 0])
-        xte = float(dist[i]) * (1.0 if side >= 0 else -1.0)
-        along = float(self.cum[i] + t[i] * math.sqrt(l2[i]))
-        kappa = float((1 - t[i]) * self.curvature[i] + t[i] * self.curvature[i + 1])
+        side = float(d[i, 0] * (y - a[i, 1]) - d[i, 1] * (x - a[i, 0])) / math.sqrt(l2[i])
+        ti = float(t[i])
+        if (i == 0 and raw[0] < 0.0) or (i == len(d) - 1 and raw[-1] > 1.0):
+            ti = float(raw[i])  # before the start or past the end: distance to the extended chord
+            xte = side
+        else:
+            xte = float(dist[i]) * (1.0 if side >= 0 else -1.0)
+        along = float(self.cum[i] + ti * math.sqrt(l2[i]))
+        tc = min(max(ti, 0.0), 1.0)
+        kappa = float((1 - tc) * self.curvature[i] + tc * self.curvature[i + 1])
         return along, xte, kappa
 
 
