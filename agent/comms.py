@@ -109,9 +109,13 @@ class CommsConfig:
         ``state_dir``, ``telemetry.rate_hz`` and the ``[zenoh]`` table; ``overrides`` win."""
         z = config.zenoh
         if not z.connect:
-            raise ValueError("Expected [zenoh] connect = ['tcp/SHORE:7447'] in the agent config to start comms.")
+            raise ValueError(
+                "Expected [zenoh] connect = ['tcp/SHORE:7447'] in the agent config to start comms."
+            )
         if not z.shore_public_key:
-            raise ValueError("Expected [zenoh] shore_public_key = 'PATH' (from 'shore keygen') in the agent config.")
+            raise ValueError(
+                "Expected [zenoh] shore_public_key = 'PATH' (from 'shore keygen') in the agent config."
+            )
         kw: dict[str, Any] = dict(
             fleet=config.fleet_id,
             boat=config.boat_id,
@@ -220,7 +224,9 @@ def check_assignment(
     if v <= running_version:
         raise Rejected("replay", f"version {v} is not newer than the running version {running_version}", v)
     if head.expires_at <= now:
-        raise Rejected("expired", f"expired {now - head.expires_at:.1f} s ago (expires_at {head.expires_at})", v)
+        raise Rejected(
+            "expired", f"expired {now - head.expires_at:.1f} s ago (expires_at {head.expires_at})", v
+        )
     if head.turning_radius_m < min_turning_radius_m:
         raise Rejected(
             "turning radius",
@@ -233,7 +239,9 @@ def check_assignment(
         fence = geofence.buffer(1e-7)  # about 1 cm: points on the fence line are inside
         for i, (x, y) in enumerate(_points(head.route)):
             if not fence.covers(Point(x, y)):
-                raise Rejected("geofence", f"waypoint {i} ({x:.7f}, {y:.7f}) is outside the boat's geofence", v)
+                raise Rejected(
+                    "geofence", f"waypoint {i} ({x:.7f}, {y:.7f}) is outside the boat's geofence", v
+                )
     try:  # the full, strict decode of the colleague's Assignment type, when it exists
         from common import assignment as amod
     except ImportError:
@@ -282,15 +290,24 @@ def to_telemetry(fleet: str, boat: str, snap: Any) -> proto.Telemetry:
         src = dict(snap)
     else:
         src = {n: getattr(snap, n) for n in _TELEMETRY_FIELDS if hasattr(snap, n)}
-    aliases = {"heading": "heading_deg", "speed": "speed_mps", "cross_track_m": "xte_m", "xte": "xte_m",
-               "radius_m": "turning_radius_m", "time": "t", "version": "assignment_version"}
+    aliases = {
+        "heading": "heading_deg",
+        "speed": "speed_mps",
+        "cross_track_m": "xte_m",
+        "xte": "xte_m",
+        "radius_m": "turning_radius_m",
+        "time": "t",
+        "version": "assignment_version",
+    }
     for a, b in aliases.items():
         if a in src and b not in src:
             src[b] = src[a]
     sonar = src.get("sonar")
     if isinstance(sonar, dict):  # agent.mission.Telemetry.sonar: the sonar logger's counters
         src.setdefault("sonar_fixes", int(sonar.get("good", sonar.get("fixes", 0))))
-        src.setdefault("sonar_errors", int(sum(v for k, v in sonar.items() if k not in ("good", "fixes", "reconnects"))))
+        src.setdefault(
+            "sonar_errors", int(sum(v for k, v in sonar.items() if k not in ("good", "fixes", "reconnects")))
+        )
     if src.get("finished"):
         src["mode"] = src.get("mode") or "finished"
     kw = {k: src[k] for k in _TELEMETRY_FIELDS if k in src and k != "link" and src[k] is not None}
@@ -441,11 +458,11 @@ class BoatComms:
                 self._reconnected = False
                 try:
                     self._connected()
-                except Exception:  # noqa: BLE001
+                except Exception:
                     log.exception("republishing after reconnect failed")
             try:
                 self._tick()  # offline too: events go to the on-disk outbox
-            except Exception:  # noqa: BLE001 - one bad iteration must not stop the link
+            except Exception:
                 log.exception("comms tick failed; carrying on")
             next_tick += period
             delay = next_tick - time.monotonic()
@@ -473,7 +490,9 @@ class BoatComms:
                     self.key(topic),
                     encoding=zenoh.Encoding.APPLICATION_JSON,
                     congestion_control=(
-                        zenoh.CongestionControl.DROP if topic == "telemetry" else zenoh.CongestionControl.BLOCK
+                        zenoh.CongestionControl.DROP
+                        if topic == "telemetry"
+                        else zenoh.CongestionControl.BLOCK
                     ),
                 )
         log.info("zenoh session open (%s %s)", c.mode, c.connect or c.listen)
@@ -491,7 +510,7 @@ class BoatComms:
             for reply in session.get(self.key("assignment"), timeout=2.0):
                 if reply.ok is not None:
                     self._handle_assignment(reply.ok.payload.to_bytes())
-        except Exception:  # noqa: BLE001
+        except Exception:
             log.exception("fetching the current assignment failed")
         if self._state.last_ack and self._matched("ack", 1.0):
             self._put("ack", self._state.last_ack.encode())
@@ -529,8 +548,10 @@ class BoatComms:
     def _to_event(self, e: Any, seq: int) -> proto.Event:
         if isinstance(e, proto.Event):
             return msgspec.structs.replace(e, seq=seq, fleet=self.cfg.fleet, boat=self.cfg.boat)
-        src = dataclasses.asdict(e) if dataclasses.is_dataclass(e) and not isinstance(e, type) else (
-            dict(e) if isinstance(e, dict) else vars(e)
+        src = (
+            dataclasses.asdict(e)
+            if dataclasses.is_dataclass(e) and not isinstance(e, type)
+            else (dict(e) if isinstance(e, dict) else vars(e))
         )
         kind = str(src.get("kind", "fault"))
         detail = src.get("detail", "")
@@ -563,7 +584,7 @@ class BoatComms:
     def _publish_telemetry(self, force: bool = False) -> None:
         try:
             tm = to_telemetry(self.cfg.fleet, self.cfg.boat, self.agent.snapshot())
-        except Exception:  # noqa: BLE001
+        except Exception:
             log.exception("agent snapshot failed")
             return
         tm = msgspec.structs.replace(
@@ -613,13 +634,13 @@ class BoatComms:
     def _on_assignment_sample(self, sample: Any) -> None:
         try:
             self._handle_assignment(sample.payload.to_bytes())
-        except Exception:  # noqa: BLE001
+        except Exception:
             log.exception("assignment handling failed")
 
     def _on_command_sample(self, sample: Any) -> None:
         try:
             self._handle_command(sample.payload.to_bytes())
-        except Exception:  # noqa: BLE001
+        except Exception:
             log.exception("command handling failed")
 
     def _handle_assignment(self, envelope: bytes) -> proto.Ack:
@@ -642,8 +663,14 @@ class BoatComms:
                 if r.code == "duplicate" and self._state.last_ack:
                     self._put("ack", self._state.last_ack.encode())
                     return proto.decode(self._state.last_ack, proto.Ack)
-                ack = proto.Ack(fleet=c.fleet, boat=c.boat, version=r.version, accepted=False,
-                                reason=str(r), at=self.clock())
+                ack = proto.Ack(
+                    fleet=c.fleet,
+                    boat=c.boat,
+                    version=r.version,
+                    accepted=False,
+                    reason=str(r),
+                    at=self.clock(),
+                )
                 self.rejections.append(str(r))
                 log.warning("assignment rejected: %s", r)
                 self._put("ack", proto.encode(ack))
@@ -652,13 +679,19 @@ class BoatComms:
             try:
                 result = self.agent.accept(obj)
             except Exception as error:  # noqa: BLE001 - the agent refusing is a rejection
-                result = proto.Ack(fleet=c.fleet, boat=c.boat, version=head.version, accepted=False,
-                                   reason=f"agent: {error}")
+                result = proto.Ack(
+                    fleet=c.fleet, boat=c.boat, version=head.version, accepted=False, reason=f"agent: {error}"
+                )
             accepted = bool(getattr(result, "accepted", True))
             reason = str(getattr(result, "reason", "") or "")
-            ack = proto.Ack(fleet=c.fleet, boat=c.boat, version=head.version, accepted=accepted,
-                            reason=reason if accepted or reason.startswith("agent") else f"agent: {reason}",
-                            at=self.clock())
+            ack = proto.Ack(
+                fleet=c.fleet,
+                boat=c.boat,
+                version=head.version,
+                accepted=accepted,
+                reason=reason if accepted or reason.startswith("agent") else f"agent: {reason}",
+                at=self.clock(),
+            )
             data = proto.encode(ack)
             if accepted:
                 self._state.version, self._state.digest = head.version, digest
@@ -671,14 +704,26 @@ class BoatComms:
         c = self.cfg
         with self._lock:
             try:
-                cmd = check_command(envelope, public_key=self._public, fleet=c.fleet, boat=c.boat,
-                                    last_seq=self._state.command_seq, now=self.clock())
+                cmd = check_command(
+                    envelope,
+                    public_key=self._public,
+                    fleet=c.fleet,
+                    boat=c.boat,
+                    last_seq=self._state.command_seq,
+                    now=self.clock(),
+                )
             except Rejected as r:
                 log.warning("command rejected: %s", r)
                 self.rejections.append(str(r))
                 self._state.event_seq += 1
-                ev = proto.Event(fleet=c.fleet, boat=c.boat, seq=self._state.event_seq, t=self.clock(),
-                                 kind="rejected", detail=f"command {r}")
+                ev = proto.Event(
+                    fleet=c.fleet,
+                    boat=c.boat,
+                    seq=self._state.event_seq,
+                    t=self.clock(),
+                    kind="rejected",
+                    detail=f"command {r}",
+                )
                 self.outbox.push([proto.encode(ev)])
                 self._save_state()
                 self._wake.set()
@@ -702,12 +747,12 @@ class BoatComms:
             try:
                 if e is not None:
                     e.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
+            except Exception as error:  # noqa: BLE001 - already undeclared with its session
+                log.debug("undeclare failed: %s", error)
         if session is not None:
             try:
                 session.close()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 log.exception("closing the zenoh session failed")
 
 

@@ -26,8 +26,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from common import protocol as proto  # noqa: E402
-from common.zenoh_config import build_config  # noqa: E402
+from common import protocol as proto
+from common.zenoh_config import build_config
 
 FLEET = "bench"
 
@@ -78,8 +78,9 @@ def _sim_boats(ep: str, first: int, count: int, hz: float, seconds: float) -> No
     sessions = [zenoh.open(build_config("client", connect=[ep])) for _ in range(count)]
     pubs = []
     for i, s in enumerate(sessions):
-        p = s.declare_publisher(proto.key(FLEET, f"sim{first + i}", "telemetry"),
-                                congestion_control=zenoh.CongestionControl.BLOCK)
+        p = s.declare_publisher(
+            proto.key(FLEET, f"sim{first + i}", "telemetry"), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         pubs.append(p)
     end = time.monotonic() + 5
     while not all(p.matching_status.matching for p in pubs) and time.monotonic() < end:
@@ -91,8 +92,17 @@ def _sim_boats(ep: str, first: int, count: int, hz: float, seconds: float) -> No
     k = 0
     while k < int(seconds * hz):
         for i, p in enumerate(pubs):
-            tm = proto.Telemetry(fleet=FLEET, boat=f"sim{first + i}", t=time.time(), lat=41.0, lon=2.0,
-                                 mode="auto", passes_done=k, passes_total=100, sonar_fixes=k)
+            tm = proto.Telemetry(
+                fleet=FLEET,
+                boat=f"sim{first + i}",
+                t=time.time(),
+                lat=41.0,
+                lon=2.0,
+                mode="auto",
+                passes_done=k,
+                passes_total=100,
+                sonar_fixes=k,
+            )
             p.put(proto.encode(tm))
         k += 1
         delay = t0 + k * period - time.monotonic()
@@ -128,9 +138,15 @@ def throughput(boats: int, hz: float, seconds: float, procs: int) -> dict[str, f
     first = 0
     env = dict(os.environ, PYTHONPATH=str(REPO))
     for c in per:
-        children.append(subprocess.Popen([sys.executable, __file__, "--child", ep, str(first), str(c), str(hz),
-                                          str(seconds)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                         env=env))
+        children.append(
+            subprocess.Popen(
+                [sys.executable, __file__, "--child", ep, str(first), str(c), str(hz), str(seconds)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+                env=env,
+            )
+        )
         first += c
     for ch in children:
         assert ch.stdout is not None and ch.stdout.readline().strip() == "READY"
@@ -149,8 +165,16 @@ def throughput(boats: int, hz: float, seconds: float, procs: int) -> dict[str, f
     time.sleep(0.5)
     shore.close()
     received = sum(len(v) for v in seen.values())
-    return {"boats": boats, "hz": hz, "seconds": seconds, "sent": sent, "received": received,
-            "drops": sent - received, "rate_per_s": received / elapsed, "bad": shore.bad_messages}
+    return {
+        "boats": boats,
+        "hz": hz,
+        "seconds": seconds,
+        "sent": sent,
+        "received": received,
+        "drops": sent - received,
+        "rate_per_s": received / elapsed,
+        "bad": shore.bad_messages,
+    }
 
 
 def main() -> None:
@@ -166,12 +190,16 @@ def main() -> None:
     p.add_argument("--procs", type=int, default=2)
     a = p.parse_args()
     lat = latency(a.n)
-    print(f"assignment publish->ack latency (sign + verify + validate + accept + ack), n={lat['n']}: "
-          f"p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.2f} ms")
+    print(
+        f"assignment publish->ack latency (sign + verify + validate + accept + ack), n={lat['n']}: "
+        f"p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.2f} ms"
+    )
     tp = throughput(a.boats, a.hz, a.seconds, a.procs)
-    print(f"telemetry: {tp['boats']} boats x {tp['hz']:g} Hz x {tp['seconds']:g} s over {a.procs} processes: "
-          f"sent {tp['sent']}, received {tp['received']}, drops {tp['drops']}, "
-          f"{tp['rate_per_s']:.0f} msg/s, bad {tp['bad']}")
+    print(
+        f"telemetry: {tp['boats']} boats x {tp['hz']:g} Hz x {tp['seconds']:g} s over {a.procs} processes: "
+        f"sent {tp['sent']}, received {tp['received']}, drops {tp['drops']}, "
+        f"{tp['rate_per_s']:.0f} msg/s, bad {tp['bad']}"
+    )
 
 
 if __name__ == "__main__":

@@ -90,9 +90,7 @@ def build_config(
     c.insert_json5("scouting/gossip/enabled", "false")
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    c.insert_json5(
-        "connect/retry", json.dumps({"period_init_ms": retry_ms[0], "period_max_ms": retry_ms[1]})
-    )
+    c.insert_json5("connect/retry", json.dumps({"period_init_ms": retry_ms[0], "period_max_ms": retry_ms[1]}))
     if lease_ms is not None:
         c.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
         c.insert_json5("transport/link/tx/keep_alive", "4")

@@ -27,8 +27,9 @@ def add_fleet_commands(sub: Any) -> None:
     k.add_argument("--out", metavar="DIR", default="keys", help="directory (default keys/)")
     k.add_argument("--force", action="store_true", help="overwrite an existing key")
 
-    a = sub.add_parser("assign", help="plan (or load a plan) and give K boats their signed assignments",
-                       allow_abbrev=False)
+    a = sub.add_parser(
+        "assign", help="plan (or load a plan) and give K boats their signed assignments", allow_abbrev=False
+    )
     a.add_argument("--fleet", metavar="K", type=int, required=True, help="number of boats")
     _common(a)
     src = a.add_mutually_exclusive_group(required=True)
@@ -50,7 +51,9 @@ def add_fleet_commands(sub: Any) -> None:
     _common(c)
     c.add_argument("--timeout", metavar="S", type=float, default=5.0, help="seconds to wait for the boat (5)")
 
-    e = sub.add_parser("export", help="QGroundControl .plan per boat and a KML of all routes", allow_abbrev=False)
+    e = sub.add_parser(
+        "export", help="QGroundControl .plan per boat and a KML of all routes", allow_abbrev=False
+    )
     e.add_argument("plan", metavar="PLAN.geojson")
     e.add_argument("--qgc", metavar="DIR", required=True, help="output directory for <boat>.plan")
     e.add_argument("--kml", metavar="FILE", help="KML of all routes")
@@ -62,16 +65,31 @@ def add_fleet_commands(sub: Any) -> None:
     t.add_argument("--boats", metavar="B1,B2,...", help="boat ids (default: the fleet file's, or --fleet K)")
     t.add_argument("--fleet", metavar="K", type=int, default=None)
     t.add_argument("--config", metavar="fleet.toml", default=None)
-    t.add_argument("--host", action="append", default=None,
-                   help="shore host name or IP the boats dial (repeat; default localhost, 127.0.0.1)")
+    t.add_argument(
+        "--host",
+        action="append",
+        default=None,
+        help="shore host name or IP the boats dial (repeat; default localhost, 127.0.0.1)",
+    )
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="fleet.toml", default=None, help="fleet file (default: built-in defaults)")
-    p.add_argument("--listen", metavar="ENDPOINT", action="append", default=None,
-                   help="override the fleet file's zenoh listen endpoints (e.g. tcp/127.0.0.1:7447)")
-    p.add_argument("--state-dir", metavar="DIR", default=None,
-                   help="where the last signed assignments are kept (default: shore_state next to the fleet file)")
+    p.add_argument(
+        "--config", metavar="fleet.toml", default=None, help="fleet file (default: built-in defaults)"
+    )
+    p.add_argument(
+        "--listen",
+        metavar="ENDPOINT",
+        action="append",
+        default=None,
+        help="override the fleet file's zenoh listen endpoints (e.g. tcp/127.0.0.1:7447)",
+    )
+    p.add_argument(
+        "--state-dir",
+        metavar="DIR",
+        default=None,
+        help="where the last signed assignments are kept (default: shore_state next to the fleet file)",
+    )
 
 
 def _sigterm(_sig: int, _frame: FrameType | None) -> None:
@@ -81,8 +99,14 @@ def _sigterm(_sig: int, _frame: FrameType | None) -> None:
 def run_fleet_command(args: argparse.Namespace) -> int:
     """Run one fleet subcommand; returns the exit code (errors propagate to ``shore.cli.main``)."""
     signal.signal(signal.SIGTERM, _sigterm)
-    fn = {"keygen": _keygen, "assign": _assign, "status": _status, "command": _command,
-          "export": _export, "certs": _certs}[args.command]
+    fn = {
+        "keygen": _keygen,
+        "assign": _assign,
+        "status": _status,
+        "command": _command,
+        "export": _export,
+        "certs": _certs,
+    }[args.command]
     return fn(args)
 
 
@@ -106,8 +130,17 @@ def _open_shore(args: argparse.Namespace, cfg: Any, need_key: bool) -> Any:
     acl = boat_acl(cfg.fleet, [b.id for b in cfg.boats_for(max(1, len(cfg.boats)))]) if cfg.acl else None
     state = args.state_dir or str((Path(args.config).parent if args.config else Path(".")) / "shore_state")
     listen = args.listen or list(cfg.listen)
-    return ShoreComms(cfg.fleet, private_key=key, listen=listen, connect=list(cfg.connect), mode=cfg.mode,
-                      lease_ms=cfg.lease_ms, tls=tls, acl=acl, state_dir=state)
+    return ShoreComms(
+        cfg.fleet,
+        private_key=key,
+        listen=listen,
+        connect=list(cfg.connect),
+        mode=cfg.mode,
+        lease_ms=cfg.lease_ms,
+        tls=tls,
+        acl=acl,
+        state_dir=state,
+    )
 
 
 # ------------------------------------------------------------------ commands
@@ -124,8 +157,10 @@ def _keygen(args: argparse.Namespace) -> int:
     key = signing.generate()
     signing.save_private_key(key, priv)
     signing.save_public_key(key.public_key(), pub)
-    print(f"wrote {priv} (mode 0600, keep on the shore) and {pub} (copy to each boat), "
-          f"key id {signing.key_id(key.public_key())}")
+    print(
+        f"wrote {priv} (mode 0600, keep on the shore) and {pub} (copy to each boat), "
+        f"key id {signing.key_id(key.public_key())}"
+    )
     return 0
 
 
@@ -147,17 +182,26 @@ def _payloads(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> dict[str,
     if args.plan:
         pf = read_plan(args.plan)
         if len(pf.routes) < len(boats):
-            raise InputError(f"{args.plan} has {len(pf.routes)} routes for --fleet {len(boats)}; "
-                             f"plan it with 'shore plan --fleet {len(boats)}'")
+            raise InputError(
+                f"{args.plan} has {len(pf.routes)} routes for --fleet {len(boats)}; "
+                f"plan it with 'shore plan --fleet {len(boats)}'"
+            )
         by_id = {r.boat: r for r in pf.routes}
         routes = [by_id.get(b.id) or pf.routes[i] for i, b in enumerate(boats)]
         out = {}
         for b, r in zip(boats, routes, strict=True):
             r = type(r)(b.id, r.route, r.passes)
-            a = to_assignment(r, fleet=cfg.fleet, version=version, issued_at=now, ttl_s=cfg.ttl_s,
-                              footprint_m=float(pf.props.get("footprint_m", cfg.footprint_m)),
-                              turning_radius_m=max(b.turning_radius_m, float(pf.props.get("turning_radius_m", 0))),
-                              speed_mps=b.speed_mps, geofence=fence)
+            a = to_assignment(
+                r,
+                fleet=cfg.fleet,
+                version=version,
+                issued_at=now,
+                ttl_s=cfg.ttl_s,
+                footprint_m=float(pf.props.get("footprint_m", cfg.footprint_m)),
+                turning_radius_m=max(b.turning_radius_m, float(pf.props.get("turning_radius_m", 0))),
+                speed_mps=b.speed_mps,
+                geofence=fence,
+            )
             out[b.id] = (version, am.encode(a))
         return out
     plan = _plan_area(args, cfg, boats)
@@ -166,8 +210,10 @@ def _payloads(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> dict[str,
 
     out = {}
     for b, a in zip(boats, assigned, strict=False):
-        out[b.id] = (version, am.encode(msgspec.structs.replace(a, boat=b.id, speed_mps=b.speed_mps,
-                                                                geofence=fence)))
+        out[b.id] = (
+            version,
+            am.encode(msgspec.structs.replace(a, boat=b.id, speed_mps=b.speed_mps, geofence=fence)),
+        )
     if len(out) < len(boats):
         raise InputError(f"the plan used {len(out)} boats for --fleet {len(boats)} (too few passes)")
     return out
@@ -188,8 +234,10 @@ def _plan_area(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> Any:
     area = make_area(load(args.area), load(args.navigable) if args.navigable else None)
     missing = [b.id for b in boats if b.start is None]
     if missing:
-        raise InputError(f"no start pose for {', '.join(missing)}: add start = [lon, lat, heading_deg] "
-                         "to their [[boats]] entries in the fleet file")
+        raise InputError(
+            f"no start pose for {', '.join(missing)}: add start = [lon, lat, heading_deg] "
+            "to their [[boats]] entries in the fleet file"
+        )
     starts = []
     for b in boats:
         x, y = area.frame.to_local_xy(np.array([b.start[0]]), np.array([b.start[1]]))
@@ -205,6 +253,7 @@ def _assign(args: argparse.Namespace) -> int:
     payloads = _payloads(args, cfg, boats)
     shore = _open_shore(args, cfg, need_key=True)
     try:
+
         def say(boat: str, msg: str) -> None:
             print(f"{boat:>10}: {msg}", flush=True)
 
@@ -231,8 +280,18 @@ def _table(shore: Any) -> Any:
     from rich.table import Table
 
     t = Table(title=f"fleet {shore.fleet}", expand=False)
-    for col in ("boat", "presence", "mode", "passes", "", "speed m/s", "xte m", "radius m", "sonar fixes",
-                "last seen"):
+    for col in (
+        "boat",
+        "presence",
+        "mode",
+        "passes",
+        "",
+        "speed m/s",
+        "xte m",
+        "radius m",
+        "sonar fixes",
+        "last seen",
+    ):
         t.add_column(col)
     now = time.time()
     for st in sorted(shore.snapshot(), key=lambda s: s.boat):

@@ -111,8 +111,10 @@ class ShoreComms:
         try:
             self.session = zenoh.open(conf)
         except zenoh.ZError as error:
-            raise LinkTimeout(f"cannot open the shore zenoh session on {list(listen) or list(connect)}: {error}") from error
-        k = lambda topic: proto.key(fleet, "*", topic)  # noqa: E731
+            raise LinkTimeout(
+                f"cannot open the shore zenoh session on {list(listen) or list(connect)}: {error}"
+            ) from error
+        k = lambda topic: proto.key(fleet, "*", topic)
         s = self.session
         self._entities: list[Any] = [
             s.declare_queryable(k("assignment"), self._on_assignment_query, complete=True),
@@ -186,7 +188,9 @@ class ShoreComms:
         with self._lock:
             env = self._current.get(boat)
         if env is not None:
-            query.reply(proto.key(self.fleet, boat, "assignment"), env, encoding=zenoh.Encoding.APPLICATION_JSON)
+            query.reply(
+                proto.key(self.fleet, boat, "assignment"), env, encoding=zenoh.Encoding.APPLICATION_JSON
+            )
 
     def snapshot(self) -> list[BoatState]:
         with self._lock:
@@ -270,8 +274,14 @@ class ShoreComms:
     def command(self, boat: str, action: str, ttl_s: float = 30.0) -> proto.Command:
         """Sign and put a command; waits up to 2 s for the boat's subscriber to match."""
         now = time.time()
-        cmd = proto.Command(fleet=self.fleet, boat=boat, action=action,  # type: ignore[arg-type]
-                            seq=time.time_ns(), issued_at=now, expires_at=now + ttl_s)
+        cmd = proto.Command(
+            fleet=self.fleet,
+            boat=boat,
+            action=action,  # type: ignore[arg-type]
+            seq=time.time_ns(),
+            issued_at=now,
+            expires_at=now + ttl_s,
+        )
         if action not in proto.COMMAND_ACTIONS:
             raise ValueError(f"Expected a command in {proto.COMMAND_ACTIONS}, got {action!r}.")
         pub = self._publisher(boat, "command")
@@ -298,8 +308,8 @@ class ShoreComms:
         for e in [*self._entities, *self._pubs.values()]:
             try:
                 e.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
+            except Exception as error:  # noqa: BLE001 - already undeclared
+                log.debug("undeclare failed: %s", error)
         self._entities, self._pubs = [], {}
         self.session.close()
 

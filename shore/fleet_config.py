@@ -41,7 +41,9 @@ class BoatEntry:
                 raise FleetConfigError(f"Expected boats.{self.id}.{name} > 0, got {v!r}.")
         if self.start is not None:
             if len(self.start) not in (2, 3):
-                raise FleetConfigError(f"Expected boats.{self.id}.start = [lon, lat, heading_deg], got {self.start!r}.")
+                raise FleetConfigError(
+                    f"Expected boats.{self.id}.start = [lon, lat, heading_deg], got {self.start!r}."
+                )
             s = tuple(float(x) for x in self.start)
             object.__setattr__(self, "start", (s[0], s[1], s[2] if len(s) == 3 else 0.0))
 

@@ -63,7 +63,9 @@ def read_plan(path: str | Path) -> PlanFile:
                 )
             )
     if not routes:
-        raise InputError(f"{str(path)!r} holds no route Feature (kind == 'route'); is it a 'shore plan' output?")
+        raise InputError(
+            f"{str(path)!r} holds no route Feature (kind == 'route'); is it a 'shore plan' output?"
+        )
     return PlanFile(
         [BoatRoute(b, r, sorted(passes.get(b, []), key=lambda q: q.order)) for b, r in routes.items()], props
     )

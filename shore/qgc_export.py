@@ -36,7 +36,9 @@ def _item(seq: int, lon: float, lat: float) -> dict[str, Any]:
     }
 
 
-def qgc_plan(br: BoatRoute, speed_mps: float, fence: Sequence[Sequence[tuple[float, float]]] = ()) -> dict[str, Any]:
+def qgc_plan(
+    br: BoatRoute, speed_mps: float, fence: Sequence[Sequence[tuple[float, float]]] = ()
+) -> dict[str, Any]:
     """The QGC ``.plan`` document of one boat (route vertices as waypoints, fence polygons)."""
     home = br.route[0]
     return {
@@ -57,7 +59,11 @@ def qgc_plan(br: BoatRoute, speed_mps: float, fence: Sequence[Sequence[tuple[flo
             "version": 2,
             "circles": [],
             "polygons": [
-                {"inclusion": True, "version": 1, "polygon": [[round(la, 8), round(lo, 8)] for lo, la in ring]}
+                {
+                    "inclusion": True,
+                    "version": 1,
+                    "polygon": [[round(la, 8), round(lo, 8)] for lo, la in ring],
+                }
                 for ring in fence
             ],
         },

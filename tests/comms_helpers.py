@@ -66,8 +66,17 @@ def make_assignment(
     now = time.time() if issued_at is None else issued_at
     route = route or [(2.0004, 41.0004), (2.0020, 41.0004), (2.0020, 41.0010), (2.0004, 41.0010)]
     a = am.Assignment(
-        am.SCHEMA, fleet, boat, version, now, now + ttl_s, 10.0, radius, 2.0,
-        am.StartPose(route[0][0], route[0][1], 90.0), route,
+        am.SCHEMA,
+        fleet,
+        boat,
+        version,
+        now,
+        now + ttl_s,
+        10.0,
+        radius,
+        2.0,
+        am.StartPose(route[0][0], route[0][1], 90.0),
+        route,
         [am.RouteSegment("swath", 0, 1, 0), am.RouteSegment("turn", 1, 2), am.RouteSegment("swath", 2, 3, 1)],
         [am.AssignedPass(0, 0, "sweep", route[0:2]), am.AssignedPass(1, 1, "sweep", route[2:4])],
         None,
@@ -97,9 +106,18 @@ class FakeAgent:
         self.mode = {"pause": "hold", "resume": "auto", "abort": "rtl"}[action]
 
     def snapshot(self) -> dict[str, Any]:
-        return {"t": time.time(), "lat": 41.0005, "lon": 2.0005, "mode": self.mode, "speed_mps": 1.5,
-                "passes_done": len(self.accepted), "passes_total": 2, "xte_m": 0.3, "turning_radius_m": 6.0,
-                "sonar_fixes": 42}
+        return {
+            "t": time.time(),
+            "lat": 41.0005,
+            "lon": 2.0005,
+            "mode": self.mode,
+            "speed_mps": 1.5,
+            "passes_done": len(self.accepted),
+            "passes_total": 2,
+            "xte_m": 0.3,
+            "turning_radius_m": 6.0,
+            "sonar_fixes": 42,
+        }
 
     def raise_event(self, kind: str, detail: str = "") -> None:
         with self._lock:
@@ -121,12 +139,34 @@ def wait_for(pred: Any, timeout: float = 5.0, step: float = 0.02) -> bool:
 
 
 def start_boat_process(
-    boat: str, connect: str, pub: Path, state: Path, *, lease_ms: int = 3000, fleet: str = FLEET,
-    tls: tuple[str, str, str] | None = None, min_radius: float = 0.0,
+    boat: str,
+    connect: str,
+    pub: Path,
+    state: Path,
+    *,
+    lease_ms: int = 3000,
+    fleet: str = FLEET,
+    tls: tuple[str, str, str] | None = None,
+    min_radius: float = 0.0,
 ) -> subprocess.Popen[str]:
     """Run ``tests/agent/comms_boat.py`` (BoatComms + FakeAgent) as a real process."""
-    cmd = [sys.executable, "-m", "tests.agent.comms_boat", "--fleet", fleet, "--boat", boat, "--connect", connect,
-           "--key", str(pub), "--state", str(state), "--lease-ms", str(lease_ms)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "tests.agent.comms_boat",
+        "--fleet",
+        fleet,
+        "--boat",
+        boat,
+        "--connect",
+        connect,
+        "--key",
+        str(pub),
+        "--state",
+        str(state),
+        "--lease-ms",
+        str(lease_ms),
+    ]
     if tls:
         cmd += ["--tls", ",".join(tls)]
     if min_radius:

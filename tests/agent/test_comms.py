@@ -41,23 +41,41 @@ def link(tmp_path: Path) -> Iterator[dict[str, Any]]:
     ep = endpoint()
     shore = ShoreComms(FLEET, private_key=key, listen=[ep], lease_ms=2000)
     agent = FakeAgent()
-    cfg = CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub), state_dir=str(tmp_path / "boat"),
-                      connect=[ep], geofence=str(geofence_file(tmp_path)), min_turning_radius_m=5.0,
-                      telemetry_hz=10.0, lease_ms=2000)
+    cfg = CommsConfig(
+        fleet=FLEET,
+        boat="boat1",
+        shore_public_key=str(pub),
+        state_dir=str(tmp_path / "boat"),
+        connect=[ep],
+        geofence=str(geofence_file(tmp_path)),
+        min_turning_radius_m=5.0,
+        telemetry_hz=10.0,
+        lease_ms=2000,
+    )
     comms = BoatComms(cfg, agent)
     comms.start()
-    assert wait_for(lambda: comms.online and shore.boats.get("boat1") is not None
-                    and shore.boats["boat1"].alive, 5.0)
+    assert wait_for(
+        lambda: comms.online and shore.boats.get("boat1") is not None and shore.boats["boat1"].alive, 5.0
+    )
     try:
-        yield {"shore": shore, "agent": agent, "comms": comms, "key": key, "ep": ep, "pub": pub, "tmp": tmp_path}
+        yield {
+            "shore": shore,
+            "agent": agent,
+            "comms": comms,
+            "key": key,
+            "ep": ep,
+            "pub": pub,
+            "tmp": tmp_path,
+        }
     finally:
         comms.close()
         shore.close()
 
 
 def _ack_for(shore: ShoreComms, version: int, timeout: float = 3.0) -> proto.Ack:
-    assert wait_for(lambda: (a := shore.boats["boat1"].ack) is not None and a.version == version, timeout), \
+    assert wait_for(lambda: (a := shore.boats["boat1"].ack) is not None and a.version == version, timeout), (
         f"no ack for version {version}: {shore.boats['boat1'].ack}"
+    )
     ack = shore.boats["boat1"].ack
     assert ack is not None
     return ack
@@ -80,16 +98,30 @@ def _bad_cases(key: Any) -> list[tuple[str, bytes, str]]:
     outside = [(2.0004, 41.0004), (2.0100, 41.0004), (2.0100, 41.0010), (2.0004, 41.0010)]
     return [
         ("forged", signing.sign(other, make_assignment("boat1", 30)), "bad signature"),
-        ("tampered", json.dumps({**json.loads(signing.sign(key, make_assignment("boat1", 31))),
-                                 "payload": make_assignment("boat1", 32).decode()}).encode(), "bad signature"),
+        (
+            "tampered",
+            json.dumps(
+                {
+                    **json.loads(signing.sign(key, make_assignment("boat1", 31))),
+                    "payload": make_assignment("boat1", 32).decode(),
+                }
+            ).encode(),
+            "bad signature",
+        ),
         ("replayed", signing.sign(key, make_assignment("boat1", 5)), "replay"),
         ("other fleet", signing.sign(key, make_assignment("boat1", 33, fleet="otherfleet")), "foreign fleet"),
         ("other boat", signing.sign(key, make_assignment("boat2", 34)), "foreign boat"),
         ("malformed", signing.sign(key, b'{"fleet":"testfleet","boat":"boat1"}'), "malformed"),
-        ("bad schema", signing.sign(key, make_assignment("boat1", 35).replace(b'"schema":1', b'"schema":9')),
-         "malformed"),
-        ("expired", signing.sign(key, make_assignment("boat1", 36, issued_at=time.time() - 100, ttl_s=50)),
-         "expired"),
+        (
+            "bad schema",
+            signing.sign(key, make_assignment("boat1", 35).replace(b'"schema":1', b'"schema":9')),
+            "malformed",
+        ),
+        (
+            "expired",
+            signing.sign(key, make_assignment("boat1", 36, issued_at=time.time() - 100, ttl_s=50)),
+            "expired",
+        ),
         ("outside fence", signing.sign(key, make_assignment("boat1", 37, route=outside)), "geofence"),
         ("tight radius", signing.sign(key, make_assignment("boat1", 38, radius=3.0)), "turning radius"),
         ("not an envelope", b"\x00garbage", "bad signature: malformed"),
@@ -110,7 +142,9 @@ def test_bad_assignments_rejected_with_reason_boat_carries_on(link: dict[str, An
         assert ack is not None and ack.accepted is False, name
         assert ack.reason.startswith(reason), (name, ack.reason)
         count = shore.boats["boat1"].telemetry_count
-        assert wait_for(lambda: shore.boats["boat1"].telemetry_count > count, 2.0), f"telemetry stopped after {name}"
+        assert wait_for(lambda: shore.boats["boat1"].telemetry_count > count, 2.0), (
+            f"telemetry stopped after {name}"
+        )
     assert [a.version for a in agent.accepted] == [20]
     assert link["comms"]._state.version == 20
     # and a newer valid one is still taken
@@ -134,10 +168,22 @@ def test_commands_signed_and_replay_refused(link: dict[str, Any]) -> None:
     cmd = shore.command("boat1", "pause")
     assert wait_for(lambda: agent.commands == ["pause"])
     shore._publisher("boat1", "command").put(signing.sign(link["key"], proto.encode(cmd)))
-    assert wait_for(lambda: any(e.kind == "rejected" and "replay" in e.detail for e in shore.boats["boat1"].events))
-    forged = signing.sign(signing.generate(), proto.encode(proto.Command(
-        fleet=FLEET, boat="boat1", action="abort", seq=time.time_ns(), issued_at=time.time(),
-        expires_at=time.time() + 30)))
+    assert wait_for(
+        lambda: any(e.kind == "rejected" and "replay" in e.detail for e in shore.boats["boat1"].events)
+    )
+    forged = signing.sign(
+        signing.generate(),
+        proto.encode(
+            proto.Command(
+                fleet=FLEET,
+                boat="boat1",
+                action="abort",
+                seq=time.time_ns(),
+                issued_at=time.time(),
+                expires_at=time.time() + 30,
+            )
+        ),
+    )
     shore._publisher("boat1", "command").put(forged)
     assert wait_for(lambda: any("bad signature" in e.detail for e in shore.boats["boat1"].events))
     assert agent.commands == ["pause"]
@@ -150,8 +196,16 @@ def test_late_boat_fetches_current_assignment(tmp_path: Path) -> None:
     with ShoreComms(FLEET, private_key=key, listen=[ep]) as shore:
         shore.publish_assignment("boat1", make_assignment("boat1", 7))  # nobody listening yet
         agent = FakeAgent()
-        comms = BoatComms(CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub),
-                                      state_dir=str(tmp_path / "b"), connect=[ep]), agent)
+        comms = BoatComms(
+            CommsConfig(
+                fleet=FLEET,
+                boat="boat1",
+                shore_public_key=str(pub),
+                state_dir=str(tmp_path / "b"),
+                connect=[ep],
+            ),
+            agent,
+        )
         comms.start()
         try:
             assert wait_for(lambda: [a.version for a in agent.accepted] == [7], 5.0)
@@ -167,8 +221,17 @@ def test_offline_start_events_kept_on_disk_and_sent_on_reconnect(tmp_path: Path)
     ep = endpoint()
     agent = FakeAgent()
     state = tmp_path / "b"
-    comms = BoatComms(CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub), state_dir=str(state),
-                                  connect=[ep], telemetry_hz=10.0), agent)
+    comms = BoatComms(
+        CommsConfig(
+            fleet=FLEET,
+            boat="boat1",
+            shore_public_key=str(pub),
+            state_dir=str(state),
+            connect=[ep],
+            telemetry_hz=10.0,
+        ),
+        agent,
+    )
     comms.start()
     try:
         agent.raise_event("pass_done", "pass 1")
@@ -178,7 +241,9 @@ def test_offline_start_events_kept_on_disk_and_sent_on_reconnect(tmp_path: Path)
         assert not comms.online
         with ShoreComms(FLEET, private_key=key, listen=[ep]) as shore:
             shore.publish_assignment("boat1", make_assignment("boat1", 3))
-            assert wait_for(lambda: len(shore.boats.get("boat1", None) and shore.boats["boat1"].events or []) >= 2, 8.0)
+            assert wait_for(
+                lambda: len(shore.boats.get("boat1", None) and shore.boats["boat1"].events or []) >= 2, 8.0
+            )
             assert [e.kind for e in shore.boats["boat1"].events][:2] == ["pass_done", "fault"]
             assert wait_for(lambda: len(comms.outbox) == 0)
             assert wait_for(lambda: [a.version for a in agent.accepted] == [3], 5.0)
@@ -200,8 +265,12 @@ def test_shore_restart_learns_fleet_state(tmp_path: Path) -> None:
     key, pub = make_keys(tmp_path)
     ep = endpoint()
     agent = FakeAgent()
-    comms = BoatComms(CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub),
-                                  state_dir=str(tmp_path / "b"), connect=[ep]), agent)
+    comms = BoatComms(
+        CommsConfig(
+            fleet=FLEET, boat="boat1", shore_public_key=str(pub), state_dir=str(tmp_path / "b"), connect=[ep]
+        ),
+        agent,
+    )
     comms.start()
     try:
         with ShoreComms(FLEET, private_key=key, listen=[ep]) as shore:
@@ -209,8 +278,14 @@ def test_shore_restart_learns_fleet_state(tmp_path: Path) -> None:
         # shore gone: the boat carries on
         time.sleep(0.5)
         with ShoreComms(FLEET, private_key=None, listen=[ep]) as shore2:
-            assert wait_for(lambda: (b := shore2.boats.get("boat1")) is not None and b.ack is not None
-                            and b.telemetry is not None, 5.0)
+            assert wait_for(
+                lambda: (
+                    (b := shore2.boats.get("boat1")) is not None
+                    and b.ack is not None
+                    and b.telemetry is not None
+                ),
+                5.0,
+            )
             st = shore2.boats["boat1"]
             assert st.ack is not None and st.ack.version == 9 and st.ack.accepted
             assert st.telemetry is not None and st.telemetry.mode == "auto"

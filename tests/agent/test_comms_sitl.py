@@ -27,13 +27,18 @@ def test_real_agent_assigned_over_zenoh_finishes_without_shore(make_sim, tmp_pat
     sim = make_sim()
     key, pub = make_keys(tmp_path)
     ep = endpoint()
-    cfg = AgentConfig.from_dict({
-        "boat_id": "boat1", "fleet_id": "f1",
-        "mavlink": {"connection": client_device(sim), "heartbeat_timeout_s": 1.5},
-        "state_dir": str(tmp_path / "state"), "log_dir": str(tmp_path / "log"),
-        "turning_radius_m": 5.0, "footprint_m": 15.0,
-        "zenoh": {"connect": [ep], "shore_public_key": str(pub)},
-    })
+    cfg = AgentConfig.from_dict(
+        {
+            "boat_id": "boat1",
+            "fleet_id": "f1",
+            "mavlink": {"connection": client_device(sim), "heartbeat_timeout_s": 1.5},
+            "state_dir": str(tmp_path / "state"),
+            "log_dir": str(tmp_path / "log"),
+            "turning_radius_m": 5.0,
+            "footprint_m": 15.0,
+            "zenoh": {"connect": [ep], "shore_public_key": str(pub)},
+        }
+    )
     agent = Agent(cfg)
     comms = BoatComms(CommsConfig.from_agent_config(cfg, telemetry_hz=10.0, lease_ms=2000), agent)
     stop = threading.Event()
@@ -45,16 +50,28 @@ def test_real_agent_assigned_over_zenoh_finishes_without_shore(make_sim, tmp_pat
         a = box_assignment(version=int(time.time()))
         [res] = shore.assign({"boat1": (a.version, encode(a))}, timeout_s=15)
         assert res.accepted, res
-        assert wait_for(lambda: (t := shore.boats["boat1"].telemetry) is not None
-                        and t.assignment_version == a.version and t.passes_total == len(a.passes), 15)
+        assert wait_for(
+            lambda: (
+                (t := shore.boats["boat1"].telemetry) is not None
+                and t.assignment_version == a.version
+                and t.passes_total == len(a.passes)
+            ),
+            15,
+        )
         shore.close()  # the shore goes away mid-mission
         shore = None
         assert wait_for(lambda: agent.snapshot().finished, 120), agent.snapshot()
         time.sleep(0.5)
         shore = ShoreComms("f1", private_key=None, listen=[ep], lease_ms=2000)
-        assert wait_for(lambda: (b := shore.boats.get("boat1")) is not None and b.telemetry is not None
-                        and b.telemetry.passes_done == len(a.passes)
-                        and any(e.kind == "finished" for e in b.events), 15), shore.boats.get("boat1")
+        assert wait_for(
+            lambda: (
+                (b := shore.boats.get("boat1")) is not None
+                and b.telemetry is not None
+                and b.telemetry.passes_done == len(a.passes)
+                and any(e.kind == "finished" for e in b.events)
+            ),
+            15,
+        ), shore.boats.get("boat1")
         st = shore.boats["boat1"]
         assert st.alive and st.ack is not None and st.ack.version == a.version and st.ack.accepted
     finally:

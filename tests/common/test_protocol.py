@@ -16,8 +16,10 @@ def test_key_helpers_round_trip() -> None:
     assert proto.key("lilla", "*", "alive") == "flotilla/lilla/*/alive"
 
 
-@pytest.mark.parametrize("fleet, boat, topic", [("a/b", "boat1", "ack"), ("f", "bo at", "ack"),
-                                                ("f", "boat1", "position"), ("", "boat1", "ack")])
+@pytest.mark.parametrize(
+    "fleet, boat, topic",
+    [("a/b", "boat1", "ack"), ("f", "bo at", "ack"), ("f", "boat1", "position"), ("", "boat1", "ack")],
+)
 def test_key_rejects_bad_names(fleet: str, boat: str, topic: str) -> None:
     """Slashes, spaces, empty names and unknown topics are refused with a ValueError."""
     with pytest.raises(ValueError, match="Expected"):
@@ -44,12 +46,18 @@ def test_round_trip(msg: proto.Message) -> None:
 @pytest.mark.parametrize(
     "data, reason",
     [
-        (b'{"v":2,"type":"ack","fleet":"f","boat":"b","version":1,"accepted":true}', "unsupported ack version 2"),
+        (
+            b'{"v":2,"type":"ack","fleet":"f","boat":"b","version":1,"accepted":true}',
+            "unsupported ack version 2",
+        ),
         (b'{"type":"ack","fleet":"f","boat":"b","version":1,"accepted":true}', "no protocol version"),
-        (b'not json', "malformed ack"),
+        (b"not json", "malformed ack"),
         (b'{"v":1,"type":"telemetry","fleet":"f","boat":"b","t":1}', "expected type 'ack'"),
         (b'{"v":1,"type":"ack","fleet":"f","boat":"b","version":"x","accepted":true}', "Expected `int`"),
-        (b'{"v":1,"type":"ack","fleet":"f","boat":"b","version":1,"accepted":true,"extra":1}', "unknown field"),
+        (
+            b'{"v":1,"type":"ack","fleet":"f","boat":"b","version":1,"accepted":true,"extra":1}',
+            "unknown field",
+        ),
         (b'{"v":1,"type":"ack","fleet":"f","boat":"b/c","version":1,"accepted":true}', "Expected boat"),
     ],
 )

@@ -45,7 +45,9 @@ def test_tampering_is_detected() -> None:
         signing.verify(key.public_key(), forged)
 
 
-@pytest.mark.parametrize("data", [b"", b"{}", b'{"payload":"x"}', b"[1,2]", b'{"payload":1,"signature":"","key_id":""}'])
+@pytest.mark.parametrize(
+    "data", [b"", b"{}", b'{"payload":"x"}', b"[1,2]", b'{"payload":1,"signature":"","key_id":""}']
+)
 def test_malformed_envelopes(data: bytes) -> None:
     """Anything that is not an envelope is a SignatureError naming it malformed."""
     with pytest.raises(signing.SignatureError, match="malformed"):

@@ -42,30 +42,60 @@ def _plan_geojson(path: Path, k: int) -> Path:
         p2 = [[x0 + 0.0003, 41.0014], [x0 + 0.0003, 41.0004]]
         route = [[x0, 41.0002], *p1, [x0 + 0.00015, 41.00155], *p2, [x0, 41.0002]]
         boat = f"boat{b + 1}"
-        feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route},
-                      "properties": {"kind": "route", "boat": boat, "length_m": 300.0}})
+        feats.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "LineString", "coordinates": route},
+                "properties": {"kind": "route", "boat": boat, "length_m": 300.0},
+            }
+        )
         for order, (pid, pts) in enumerate([(2 * b, p1), (2 * b + 1, p2)]):
-            feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": pts},
-                          "properties": {"kind": "pass", "boat": boat, "order": order, "pass_id": pid,
-                                         "pass_type": "sweep", "length_m": 110.0}})
-    feats.append({"type": "Feature", "geometry": None,
-                  "properties": {"kind": "plan", "footprint_m": 10.0, "turning_radius_m": 6.0, "speed_mps": 2.0}})
+            feats.append(
+                {
+                    "type": "Feature",
+                    "geometry": {"type": "LineString", "coordinates": pts},
+                    "properties": {
+                        "kind": "pass",
+                        "boat": boat,
+                        "order": order,
+                        "pass_id": pid,
+                        "pass_type": "sweep",
+                        "length_m": 110.0,
+                    },
+                }
+            )
+    feats.append(
+        {
+            "type": "Feature",
+            "geometry": None,
+            "properties": {"kind": "plan", "footprint_m": 10.0, "turning_radius_m": 6.0, "speed_mps": 2.0},
+        }
+    )
     path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
     return path
 
 
 def _fleet_file(d: Path, port: int) -> Path:
     p = d / "fleet.toml"
-    p.write_text(f'fleet = "{FLEET}"\n[zenoh]\nlisten = ["tcp/127.0.0.1:{port}"]\nlease_ms = 2000\n'
-                 '[keys]\nprivate = "shore.key"\npublic = "shore.pub"\n'
-                 '[[boats]]\nid = "boat1"\nturning_radius_m = 6.0\n')
+    p.write_text(
+        f'fleet = "{FLEET}"\n[zenoh]\nlisten = ["tcp/127.0.0.1:{port}"]\nlease_ms = 2000\n'
+        '[keys]\nprivate = "shore.key"\npublic = "shore.pub"\n'
+        '[[boats]]\nid = "boat1"\nturning_radius_m = 6.0\n'
+    )
     return p
 
 
 def _shore(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.run([sys.executable, "-m", "shore.cli", *args], cwd=REPO, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "shore.cli", *args],
+        check=False,
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def test_shore_assign_fleet_3_all_acked(tmp_path: Path) -> None:
@@ -76,8 +106,10 @@ def test_shore_assign_fleet_3_all_acked(tmp_path: Path) -> None:
     port = free_port()
     cfg = _fleet_file(tmp_path, port)
     plan = _plan_geojson(tmp_path / "plan.geojson", 3)
-    boats = [start_boat_process(f"boat{i}", f"tcp/127.0.0.1:{port}", pub, tmp_path / f"b{i}", lease_ms=2000)
-             for i in (1, 2, 3)]
+    boats = [
+        start_boat_process(f"boat{i}", f"tcp/127.0.0.1:{port}", pub, tmp_path / f"b{i}", lease_ms=2000)
+        for i in (1, 2, 3)
+    ]
     try:
         r = _shore("assign", "--fleet", "3", "--config", str(cfg), "--plan", str(plan), "--timeout", "20")
         assert r.returncode == 0, r.stdout + r.stderr
@@ -122,8 +154,11 @@ def _tls_router(certs: Path, port: int, acl: dict[str, Any] | None = None) -> Sh
 
 
 def _tls_client(ca: Path, cert: Path, key: Path, port: int) -> zenoh.Session:
-    return zenoh.open(build_config("client", connect=[f"tls/127.0.0.1:{port}"],
-                                   tls=TlsOptions(str(ca), str(cert), str(key))))
+    return zenoh.open(
+        build_config(
+            "client", connect=[f"tls/127.0.0.1:{port}"], tls=TlsOptions(str(ca), str(cert), str(key))
+        )
+    )
 
 
 def test_mtls_wrong_certificate_cannot_connect(tmp_path: Path) -> None:
@@ -161,10 +196,15 @@ def test_acl_boat1_cannot_publish_as_boat2(tmp_path: Path) -> None:
             assert wait_for(lambda: own.matching_status.matching, 3.0)
             for _ in range(5):
                 other.put(proto.encode(proto.Telemetry(fleet=FLEET, boat="boat2", t=2.0)))
-                s.put(proto.key(FLEET, "boat2", "telemetry"), proto.encode(proto.Telemetry(fleet=FLEET, boat="boat2", t=2.0)))
+                s.put(
+                    proto.key(FLEET, "boat2", "telemetry"),
+                    proto.encode(proto.Telemetry(fleet=FLEET, boat="boat2", t=2.0)),
+                )
                 own.put(proto.encode(proto.Telemetry(fleet=FLEET, boat="boat1", t=1.0)))
                 time.sleep(0.1)
-            assert wait_for(lambda: "boat1" in shore.boats and shore.boats["boat1"].telemetry is not None, 3.0)
+            assert wait_for(
+                lambda: "boat1" in shore.boats and shore.boats["boat1"].telemetry is not None, 3.0
+            )
             time.sleep(0.3)
             assert "boat2" not in shore.boats or shore.boats["boat2"].telemetry is None
         finally:
@@ -181,13 +221,21 @@ def test_boat_comms_over_mtls(tmp_path: Path) -> None:
     key, pub = make_keys(tmp_path)
     port = free_port()
     tls_s = TlsOptions(str(f / "ca.pem"), str(f / "shore.pem"), str(f / "shore.key"))
-    with ShoreComms(FLEET, private_key=key, listen=[f"tls/127.0.0.1:{port}"], tls=tls_s,
-                    acl=boat_acl(FLEET, ["boat1"])) as shore:
+    with ShoreComms(
+        FLEET, private_key=key, listen=[f"tls/127.0.0.1:{port}"], tls=tls_s, acl=boat_acl(FLEET, ["boat1"])
+    ) as shore:
         agent = FakeAgent()
-        comms = BoatComms(CommsConfig(fleet=FLEET, boat="boat1", shore_public_key=str(pub), state_dir=str(tmp_path / "b"),
-                                      connect=[f"tls/127.0.0.1:{port}"],
-                                      tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key"))),
-                          agent)
+        comms = BoatComms(
+            CommsConfig(
+                fleet=FLEET,
+                boat="boat1",
+                shore_public_key=str(pub),
+                state_dir=str(tmp_path / "b"),
+                connect=[f"tls/127.0.0.1:{port}"],
+                tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key")),
+            ),
+            agent,
+        )
         comms.start()
         try:
             [res] = shore.assign({"boat1": (4, make_assignment("boat1", 4))}, timeout_s=10)
@@ -213,8 +261,17 @@ def test_export_qgc_plan_matches_documented_format(tmp_path: Path) -> None:
         assert m["plannedHomePosition"] == pytest.approx([home[1], home[0], 0])
         assert len(m["items"]) == len(routes[boat].route) - 1
         for i, it in enumerate(m["items"]):
-            assert set(it) == {"AMSLAltAboveTerrain", "Altitude", "AltitudeMode", "autoContinue", "command",
-                               "doJumpId", "frame", "params", "type"}
+            assert set(it) == {
+                "AMSLAltAboveTerrain",
+                "Altitude",
+                "AltitudeMode",
+                "autoContinue",
+                "command",
+                "doJumpId",
+                "frame",
+                "params",
+                "type",
+            }
             assert it["type"] == "SimpleItem" and it["command"] == 16 and it["frame"] == 3
             assert it["doJumpId"] == i + 1 and it["autoContinue"] is True and len(it["params"]) == 7
             lon, lat = routes[boat].route[i + 1]
