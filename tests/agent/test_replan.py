@@ -1,0 +1,63 @@
+"""Replanning after drift: the remaining passes are toured with the new radius by the shore's planner
+stages, the route obeys the plan contract, and the guard rails hold; plus the full HIL chain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from drift_helpers import FOOTPRINT_M, RADIUS_M, SPEED_MPS, sail, survey
+
+from agent.drift import DriftConfig, ReplanRefused
+from agent.replan import Replanner, check_contract, passes_from_assignment, passes_to_replan
+from common.assignment import assignments_from_plan
+from common.types import Boat, Pose
+
+
+def test_replan_obeys_the_contract_with_a_larger_radius() -> None:
+    """Passes left after three are sailed: a route at r = 12 m inside the water, no curve tighter than 0.9 r."""
+    area, plan, start = survey()
+    (assignment,) = assignments_from_plan(plan, "f", 1, 3600.0, now=0.0)
+    passes = passes_from_assignment(assignment, area.frame)
+    replanner = Replanner(DriftConfig(), area, passes, Boat(FOOTPRINT_M, RADIUS_M, SPEED_MPS))
+    sailed = [p.id for p in passes[:3]]
+    pose = Pose(start.x + 30.0, start.y + 20.0, 0.5)
+    result = replanner.replan(100.0, pose, 10.0, sailed, [])
+    assert result.new_radius_m == pytest.approx(12.0)
+    assert sorted(result.pass_ids) == sorted(p.id for p in passes[3:])
+    assert result.min_radius_m >= 0.9 * 12.0
+    check_contract(result.route, area, 12.0)
+    assert result.event["passes_left"] == len(passes) - 3
+    assert result.event["old_radius_m"] == RADIUS_M and result.event["new_radius_m"] == 12.0
+    assert np.allclose(result.route.segments[0].points[0], [pose.x, pose.y])
+    with pytest.raises(ReplanRefused):
+        replanner.replan(150.0, pose, 13.0, sailed, [])
+
+
+def test_passes_with_a_gap_are_sailed_again() -> None:
+    """A sailed pass whose swath left a gap of >= gap_min_m is kept; cleanly sailed passes are dropped."""
+    from test_drift import sail_synthetic
+
+    reports = sail_synthetic(5.0, offset=6.0).pass_reports()
+    assert passes_to_replan([0, 1, 2], [0, 1], reports, 10.0) == [0, 2]
+
+
+@pytest.mark.hil
+def test_hil_drift_then_replan() -> None:
+    """steering=2.0,4 mid-survey on the SITL: drift declared, the rest replanned from the boat's predicted
+    pose with a radius >= 1.5 x the old one, and the new route obeys the contract."""
+    run, area, plan = sail(("steering=2.0,4@60",))
+    assert run.verdict is not None
+    (assignment,) = assignments_from_plan(plan, "f", 1, 3600.0, now=0.0)
+    passes = passes_from_assignment(assignment, area.frame)
+    replanner = Replanner(DriftConfig(), area, passes, Boat(FOOTPRINT_M, RADIUS_M, SPEED_MPS))
+    pose = Pose(*run.estimator.predict_pose(5.0))
+    result = replanner.replan(
+        run.t_declared or 0.0,
+        pose,
+        run.verdict.estimate_radius_m or 0.0,
+        run.tracker.sailed_pass_ids(),
+        run.tracker.pass_reports(),
+    )
+    assert result.new_radius_m >= 1.5 * RADIUS_M
+    check_contract(result.route, area, result.new_radius_m)
+    assert set(result.pass_ids) >= {p.id for p in passes} - set(run.tracker.sailed_pass_ids())
