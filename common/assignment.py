@@ -13,14 +13,15 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import msgspec
 import numpy as np
 
 from .exceptions import AssignmentError
-from .plan import Plan
-from .types import heading_to_compass
+
+if TYPE_CHECKING:  # the agent decodes assignments without loading the planner (shapely, pyproj)
+    from .plan import Plan
 
 SCHEMA = 1
 LonLat = tuple[float, float]
@@ -179,6 +180,8 @@ def assignments_from_plan(
     now
         Issue time, unix seconds; default the current time.
     """
+    from .types import heading_to_compass
+
     if not ttl_s > 0:
         raise ValueError(f"Expected ttl_s > 0, got {ttl_s!r}.")
     issued = time.time() if now is None else now
