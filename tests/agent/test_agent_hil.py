@@ -101,10 +101,12 @@ def test_survey_is_sailed_and_reported(make_sim, run_agent, tmp_path, assignment
     assert sim.vehicle(1).received["MISSION_COUNT"] == 1
 
 
-def test_link_drop_mid_mission(make_sim, run_agent, tmp_path, assignment) -> None:
-    """A 150 s (simulated) link drop during pass 2: the agent notices, reconnects, finds its mission
-    still on the autopilot (no re-upload) and counts the passes sailed while it was cut off."""
-    sim = make_sim()
+@pytest.mark.parametrize("kind", ["udpin", "pty"])
+def test_link_drop_mid_mission(make_sim, run_agent, tmp_path, assignment, kind) -> None:
+    """A 150 s (simulated) link drop during pass 2, over UDP and over the serial pty: the agent notices,
+    reconnects (serial: ``m.reset()``), finds its mission still on the autopilot (no re-upload) and
+    counts the passes sailed while it was cut off."""
+    sim = make_sim(kind)
     agent = Agent(make_config(tmp_path, client_device(sim)))
     agent.accept(assignment)
     run = run_agent(agent)
