@@ -507,10 +507,13 @@ class Agent:
             self._synced = True
             return
         mission: Mission | None = None
-        if self.state.mission_hash and held_hash == self.state.mission_hash:
-            cand = window(plan, self.state.chunk_first, self.capacity)
+        if self.state.mission_hash and held_hash == self.state.mission_hash and len(held) >= MIN_CAPACITY:
+            # A chunk is as long as the capacity it was cut for (or the rest of the plan, if last).
+            cand = window(plan, self.state.chunk_first, len(held))
             if cand.hash == held_hash:
                 mission = cand
+                if not is_last_window(plan, cand):
+                    self.capacity = min(self.capacity or len(held), len(held))
                 log.info("autopilot holds our mission (%d items): no upload", len(held))
         if mission is None:
             mission = self._upload(window(plan, resume, self.capacity))

@@ -227,3 +227,25 @@ def test_geofence_pause_resume_abort(make_sim, run_agent, tmp_path, assignment) 
 def mavlink_fence_inclusion() -> int:
     """MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION."""
     return sitl.mission.mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+
+
+def test_restart_keeps_the_chunk_the_autopilot_holds(make_sim, run_agent, tmp_path, assignment) -> None:
+    """A chunked mission (capacity 10, told in the config) survives an agent restart mid-chunk: the new
+    agent recognises the chunk on the autopilot from the saved hash (no upload), resumes following it
+    and sails the rest in chunks."""
+    sim = make_sim(mission_capacity=10)
+    config = make_config(tmp_path, client_device(sim), mission_capacity=10)
+    first = Agent(config)
+    first.accept(assignment)
+    run1 = run_agent(first)
+    assert run1.wait_for(lambda: "chunk" in run1.kinds(), 30)
+    run1.stop()
+    counts = sim.vehicle(1).received["MISSION_COUNT"]
+    second = Agent(config)
+    run2 = run_agent(second)
+    assert run2.wait_for(lambda: "resumed" in run2.kinds(), 20), run2.kinds()
+    kinds = run2.kinds()
+    assert "chunk" not in kinds[: kinds.index("resumed")] and second.uploads <= kinds.count("chunk")
+    assert sim.vehicle(1).received["MISSION_COUNT"] - counts == second.uploads
+    assert run2.wait_for(lambda: "finished" in run2.kinds(), 60), run2.kinds()
+    assert second.snapshot().passes_done == 5
