@@ -127,14 +127,14 @@ def lkh_tour(fc: Any) -> float | None:
         return None
     arc = _arc_matrix(fc)
     m = arc.shape[0]
-    big = float(arc.max() * 2 + 1)
+    big = float(math.ceil(arc.max()) + 1)  # keep (n + 1)·big·100 (LKH's precision) well under 2**31
     partner = np.arange(m)
     partner[1::2], partner[2::2] = np.arange(2, m, 2), np.arange(1, m, 2)  # 1<->2, 3<->4, depot alone
     # entered at x, the tour steps x -> partner(x) for free and leaves from partner(x) paying x's arcs
     d = big + arc[partner, :]
     d[np.arange(m), partner] = 0.0
     np.fill_diagonal(d, 0.0)
-    dm = elkai.DistanceMatrix(np.rint(d * 10).astype(np.int64).tolist())  # decimetres
+    dm = elkai.DistanceMatrix(np.rint(d).astype(np.int64).tolist())  # metres
     seq = dm.solve_tsp(runs=5)
     seq = seq[:-1] if seq[-1] == seq[0] else seq
     i0 = seq.index(0)
