@@ -275,8 +275,8 @@ class Agent:
             wp = m.waypoint_of(seq)
             if wp is None:
                 return None
-            w = self.plan.waypoints[wp]
-            return w.pass_id if w.pass_end else None
+            on = self.plan.waypoints[wp].on_pass
+            return on if on >= 0 else None
 
     def snapshot(self) -> Telemetry:
         """Return the current status."""
@@ -311,7 +311,9 @@ class Agent:
 
     def _on_message(self, msg: Any) -> None:
         kind = msg.get_type()
-        if kind == "GLOBAL_POSITION_INT":
+        if kind == "HEARTBEAT":
+            self.watchdog()  # the link is alive even while a long transfer keeps the loop busy
+        elif kind == "GLOBAL_POSITION_INT":
             lat, lon = msg.lat / 1e7, msg.lon / 1e7
             with self._lock:
                 self._positions.append((time.monotonic(), lat, lon))
@@ -567,7 +569,7 @@ class Agent:
         heading_to = m.waypoint_of(self._cur_seq)
         if heading_to is None:
             return
-        if plan.waypoints[heading_to].pass_end and self._cur_seq < m.last_seq - CHUNK_LEAD:
+        if plan.waypoints[heading_to].on_pass >= 0 and self._cur_seq < m.last_seq - CHUNK_LEAD:
             return  # on a swath: wait for the turn, where the brief re-targeting costs no coverage
         old_seq, self._seq_at_ack = self._cur_seq, -1
 

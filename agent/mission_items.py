@@ -68,12 +68,14 @@ class Item:
 
 @dataclass(frozen=True)
 class Waypoint:
-    """A kept route point; ``pass_id`` >= 0 for a pass start or end (``pass_end`` True for the end)."""
+    """A kept route point; ``pass_id`` >= 0 for a pass start or end (``pass_end`` True for the end);
+    ``on_pass`` is the pass the leg *to* this point sails (-1 on turns and transits)."""
 
     lat: float
     lon: float
     pass_id: int = -1
     pass_end: bool = False
+    on_pass: int = -1
 
 
 @dataclass(frozen=True)
@@ -178,6 +180,7 @@ def build_plan(
     lat0, lon0 = assignment.start.lat, assignment.start.lon
     xy = _local(lat0, lon0, route[:, 1], route[:, 0])
     kept: dict[int, tuple[int, bool]] = {}  # route index -> (pass id, is end), -1 off a pass
+    leg_of: dict[int, int] = {}  # route index -> pass whose swath leads to it
     for seg in assignment.segments:
         idx = list(range(seg.first, seg.last + 1))
         if seg.kind == "swath" and seg.pass_id >= 0:
@@ -186,6 +189,7 @@ def build_plan(
                 kept.setdefault(i, (-1, False))
             kept[idx[0]] = (seg.pass_id, False)
             kept[idx[-1]] = (seg.pass_id, True)
+            leg_of.update(dict.fromkeys(idx[1:], seg.pass_id))
         else:
             for i in (idx[j] for j in douglas_peucker(xy[idx], tol)):
                 kept.setdefault(i, (-1, False))
@@ -197,7 +201,7 @@ def build_plan(
         pid, is_end = kept[i]
         if pid >= 0:
             (ends if is_end else starts)[pid] = len(waypoints)
-        waypoints.append(Waypoint(float(route[i, 1]), float(route[i, 0]), pid, is_end))
+        waypoints.append(Waypoint(float(route[i, 1]), float(route[i, 0]), pid, is_end, leg_of.get(i, -1)))
     order = tuple(p.id for p in assignment.ordered_passes())
     missing = [pid for pid in order if pid not in starts or pid not in ends]
     if missing:

@@ -83,8 +83,10 @@ def test_survey_is_sailed_and_reported(make_sim, run_agent, tmp_path, assignment
     assert agent.accept(assignment).accepted
     track = Track(sim)
     run = run_agent(agent)
-    assert run.wait_for(lambda: "finished" in run.kinds(), 60), run.kinds()
+    seen: set = set()
+    assert run.wait_for(lambda: seen.add(agent.current_pass()) or "finished" in run.kinds(), 60), run.kinds()
     track.stop()
+    assert seen - {None} == {p.id for p in assignment.passes}  # current_pass() named every pass in turn
     kinds = run.kinds()
     assert kinds.count("pass_done") == len(assignment.passes) == 5
     assert [e.detail["pass_id"] for e in run.events if e.kind == "pass_done"] == [

@@ -138,3 +138,12 @@ def test_fence_items() -> None:
         for i in items
     )
     assert (items[1].x, items[1].y) == (590000000, 100100000)
+
+
+def test_on_pass_marks_the_swath_legs(assignment) -> None:
+    """``on_pass`` names the pass on the legs that sail it (towards its end), -1 elsewhere."""
+    plan = build_plan(assignment)
+    for pid in plan.pass_order:
+        assert plan.waypoints[plan.pass_end[pid]].on_pass == pid
+        assert plan.waypoints[plan.pass_start[pid]].on_pass == -1
+    assert sum(w.on_pass >= 0 for w in plan.waypoints) == len(plan.pass_order)
