@@ -223,6 +223,7 @@ def test_geofence_pause_resume_abort(make_sim, run_agent, tmp_path, assignment) 
     assert run.wait_for(lambda: agent.snapshot().passes_done >= 1, 30)
     agent.command("abort")
     assert run.wait_for(lambda: sim.state(1)["mode"] == "RTL", 10)
+    assert run.wait_for(lambda: run.kinds().count("command") == 3, 5)
     assert [e.detail["name"] for e in run.events if e.kind == "command"] == ["pause", "resume", "abort"]
 
 
