@@ -101,7 +101,7 @@ class CommsConfig:
         if self.max_queued_events < 1:
             raise ValueError(f"Expected max_queued_events >= 1, got {self.max_queued_events!r}.")
         if not self.connect and not self.listen:
-            raise ValueError("Expected at least one zenoh endpoint in connect (e.g. 'tcp/10.0.0.1:7447').")
+            raise ValueError("Expected at least one zenoh endpoint in connect (e.g. 'tcp/shore.local:7447').")
 
     @classmethod
     def from_agent_config(cls, config: Any, **overrides: Any) -> CommsConfig:

@@ -126,7 +126,7 @@ _LOCATOR = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream)/\S+$")
 
 
 def _locators(value: Any) -> tuple[Any, str | None]:
-    accepted = 'a list of zenoh locators such as ["tcp/192.168.1.10:7447"]'
+    accepted = 'a list of zenoh locators such as ["tcp/shore.local:7447"]'
     if not isinstance(value, (list, tuple)) or not all(
         isinstance(v, str) and _LOCATOR.match(v) for v in value
     ):

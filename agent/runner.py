@@ -65,13 +65,29 @@ def run_agent(
             logging.INFO if ack.accepted else logging.WARNING, "assignment v%d: %s", ack.version, ack.reason
         )
     sonar = _attach_sonar(config, agent)
+    comms = _attach_comms(config, agent)
     try:
         agent.run(stop)
     finally:
+        if comms is not None:
+            comms.close()  # closes the zenoh session: no exit hang on callback threads
         if sonar is not None:
             sonar.stop()
         agent.link.close()
     return 0
+
+
+def _attach_comms(config: Any, agent: Agent) -> Any:
+    """Join the fleet over Zenoh when the config names a shore; the mission never waits for it."""
+    zenoh_cfg = getattr(config, "zenoh", None)
+    if zenoh_cfg is None or not zenoh_cfg.connect:
+        log.info("no [zenoh] connect in the config: running without a shore link")
+        return None
+    from .comms import BoatComms, CommsConfig
+
+    comms = BoatComms(CommsConfig.from_agent_config(config), agent)
+    comms.start()  # returns at once; reconnects in the background while the shore is away
+    return comms
 
 
 def _attach_sonar(config: Any, agent: Agent) -> Any:

@@ -72,7 +72,7 @@ speed = 3
 rate_hz = 0
 position_rate_hz = inf
 [zenoh]
-connect = ["192.168.1.1"]
+connect = ["shore.local"]
 mode = "router"
 geofence = "fence.geojson"
 """
