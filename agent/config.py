@@ -253,12 +253,12 @@ class TelemetryConfig(_SelfChecking):
 
 @dataclass(frozen=True, kw_only=True)
 class ZenohConfig(_SelfChecking):
-    """The shore link (the ``[zenoh]`` table), read by the shore-link issue; accepted and checked now.
+    """The shore link (the ``[zenoh]`` table): where the shore router is and the key it signs with.
 
     Attributes
     ----------
     connect
-        Zenoh locators to connect to, e.g. ``("tcp/192.168.1.10:7447",)``; empty: scouting only.
+        Zenoh locators to connect to, e.g. ``("tcp/shore.local:7447",)``; empty: no shore link.
     mode
         ``client`` (default) or ``peer``.
     shore_public_key
