@@ -396,8 +396,12 @@ class BoatComms:
         *,
         decode_assignment: Callable[[bytes], Any] | None = None,
         clock: Callable[[], float] = time.time,
+        services: Iterable[Callable[[zenoh.Session], Any]] = (),
     ) -> None:
         self.cfg, self.agent, self.clock = config, agent, clock
+        # Extra services on this session (e.g. agent.log_server.LogServer.declare): each is called
+        # with every (re)opened session and returns an entity that is undeclared on teardown.
+        self._services = list(services)
         self._decode = decode_assignment
         self._public = signing.load_public_key(config.shore_public_key)
         self._fence = load_geofence(config.geofence) if config.geofence else None
@@ -477,8 +481,10 @@ class BoatComms:
         session = zenoh.open(conf)
         with self._lock:
             self._session = session
+            extra = [declare(session) for declare in self._services]  # before the token: served once seen
             self._token = session.liveliness().declare_token(self.key("alive"))  # keep the reference
             self._entities = [
+                *extra,
                 session.declare_subscriber(self.key("assignment"), self._on_assignment_sample),
                 session.declare_subscriber(self.key("command"), self._on_command_sample),
                 session.declare_queryable(self.key("telemetry"), self._on_state_query),
