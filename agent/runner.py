@@ -84,8 +84,10 @@ def _attach_comms(config: Any, agent: Agent) -> Any:
         log.info("no [zenoh] connect in the config: running without a shore link")
         return None
     from .comms import BoatComms, CommsConfig
+    from .log_server import LogServer
 
-    comms = BoatComms(CommsConfig.from_agent_config(config), agent)
+    logs = LogServer(config.log_dir, config.fleet_id, config.boat_id)  # sonar/** over the same session
+    comms = BoatComms(CommsConfig.from_agent_config(config), agent, services=[logs.declare])
     comms.start()  # returns at once; reconnects in the background while the shore is away
     return comms
 
