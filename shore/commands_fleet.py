@@ -17,7 +17,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-FLEET_COMMANDS = ("keygen", "assign", "status", "command", "export", "certs")
+FLEET_COMMANDS = ("keygen", "assign", "status", "command", "export", "certs", "logs")
 EXIT_REJECTED, EXIT_TIMEOUT = 1, 3
 
 
@@ -71,6 +71,9 @@ def add_fleet_commands(sub: Any) -> None:
         default=None,
         help="shore host name or IP the boats dial (repeat; default localhost, 127.0.0.1)",
     )
+    from .logs_cli import add_logs_command  # logs pull: the boats' sonar logs
+
+    add_logs_command(sub)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -99,6 +102,10 @@ def _sigterm(_sig: int, _frame: FrameType | None) -> None:
 def run_fleet_command(args: argparse.Namespace) -> int:
     """Run one fleet subcommand; returns the exit code (errors propagate to ``shore.cli.main``)."""
     signal.signal(signal.SIGTERM, _sigterm)
+    if args.command == "logs":
+        from .logs_cli import run_logs
+
+        return run_logs(args)
     fn = {
         "keygen": _keygen,
         "assign": _assign,
