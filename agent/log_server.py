@@ -3,7 +3,7 @@
 One queryable on ``flotilla/<fleet>/<boat>/sonar/**`` answers three requests::
 
     sonar/files[?day=YYYYMMDD]           JSON listing: name, day, size, complete, sha256
-    sonar/file/<name>?offset=O&length=L  the bytes [O, min(O+L, complete)) (raw), attachment JSON
+    sonar/file/<name>?offset=O;length=L  the bytes [O, min(O+L, complete)) (raw), attachment JSON
     sonar/hash/<name>?length=N           JSON: sha256 of the first N bytes (N <= complete)
 
 ``complete`` is the byte length up to and including the file's last newline: a day still being

@@ -8,7 +8,7 @@ puller asks ``flotilla/<fleet>/<boat>/sonar/files`` (served by ``agent.log_serve
   that prefix (``sonar/hash/<name>?length=N``) → fetch only ``[N, complete)``;
 * anything else → fetch from byte 0.
 
-Chunks (``sonar/file/<name>?offset=O&length=L``, default 256 KiB) are appended to
+Chunks (``sonar/file/<name>?offset=O;length=L``, default 256 KiB) are appended to
 ``OUT/<boat>/.<name>.part``, fsynced, and the file replaces ``OUT/<boat>/<name>`` only when its
 sha256 equals the listing's; so a killed pull leaves the old file intact and the next pull resumes
 from the ``.part``. A day still being written is fetched up to its last complete line; the next
@@ -119,7 +119,7 @@ class LogClient:
 
     def chunk(self, boat: str, name: str, offset: int, length: int) -> bytes:
         """Bytes ``[offset, offset+length)`` of ``name`` (fewer at the complete end)."""
-        return bytes(self._get(boat, f"file/{name}?offset={offset}&length={length}").payload.to_bytes())
+        return bytes(self._get(boat, f"file/{name}?offset={offset};length={length}").payload.to_bytes())
 
 
 Progress = Callable[[str, int], None]  # (event or file name, bytes) for the progress display
