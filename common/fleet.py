@@ -259,10 +259,12 @@ def plan_fleet(
         poses = poses[:n]
 
     say("costs")
-    single = tour_water.solve_in_water(area, boat, lay.passes, poses[0], params, say, stage)
+    single, passes, dropped = tour_water.solve_reachable(area, boat, lay.passes, poses[0], params, say, stage)
+    unreached = lay.unreached_m2 + layout.swath_area(area, dropped, boat.footprint_m, passes)
+    n = len(passes)
     tour = [(int(i), bool(rv)) for i, rv in zip(single.tour.order, single.tour.reversed)]
     t = time.perf_counter()
-    fc = FleetCosts(area, boat, lay.passes, poses)
+    fc = FleetCosts(area, boat, passes, poses)
     fc.seed_hubs()
     single_m = fc.settle(0, tour)
     stage["costs"] += time.perf_counter() - t
@@ -285,10 +287,10 @@ def plan_fleet(
     stats = FleetStats(
         n_cells=lay.n_cells,
         n_passes=n,
-        n_headland=lay.n_headland,
+        n_headland=sum(p.kind.value == "headland" for p in passes),
         sweep_angle_deg=lay.sweep_angle_deg,
         area_m2=float(area.cover.area),
-        unreached_m2=lay.unreached_m2,
+        unreached_m2=unreached,
         solver=f"{algorithm} ({single.solver} tour)",
         runtime_s=time.perf_counter() - t0,
         stage_s=stage,
@@ -302,7 +304,7 @@ def plan_fleet(
         lower_bound_m=lb,
         single_tour_m=single_m,
     )
-    return Plan(area, boat, tuple(lay.passes), routes, stats)
+    return Plan(area, boat, tuple(passes), routes, stats)
 
 
 def fleet_props(plan: Plan) -> dict[str, Any]:

@@ -110,3 +110,11 @@ def lay_out(area: Area, boat: Boat, rings: int | None = None, sweep_angle_deg: f
         sweep_angle_deg=math.degrees(angle or 0.0) % 180.0,
         unreached_m2=float(max(0.0, cover.area - covered)),
     )
+
+
+def swath_area(area: Area, dropped: list[Pass], footprint_m: float, kept: list[Pass]) -> float:
+    """Area (m²) of the cover that only the ``dropped`` passes would have covered."""
+    if not dropped:
+        return 0.0
+    lost = pass_swaths(dropped, footprint_m).intersection(area.cover)
+    return float(lost.difference(pass_swaths(kept, footprint_m)).area)

@@ -113,22 +113,23 @@ def plan_coverage(
     stage["decompose"] = time.perf_counter() - t
 
     say("costs")
-    result = tour_water.solve_in_water(area, boat, lay.passes, start, params, say, stage)
+    result, passes, dropped = tour_water.solve_reachable(area, boat, lay.passes, start, params, say, stage)
 
     say("route")
     t = time.perf_counter()
-    route = assemble.build_route("boat1", start, lay.passes, result, boat.turn_radius_m)
+    route = assemble.build_route("boat1", start, passes, result, boat.turn_radius_m)
     stage["route"] = time.perf_counter() - t
+    unreached = lay.unreached_m2 + layout.swath_area(area, dropped, boat.footprint_m, passes)
 
     stats = PlanStats(
         n_cells=lay.n_cells,
-        n_passes=len(lay.passes),
-        n_headland=lay.n_headland,
+        n_passes=len(passes),
+        n_headland=sum(p.kind.value == "headland" for p in passes),
         sweep_angle_deg=lay.sweep_angle_deg,
         area_m2=float(area.cover.area),
-        unreached_m2=lay.unreached_m2,
+        unreached_m2=unreached,
         solver=result.solver,
         runtime_s=time.perf_counter() - t0,
         stage_s=stage,
     )
-    return Plan(area, boat, tuple(lay.passes), (route,), stats)
+    return Plan(area, boat, tuple(passes), (route,), stats)

@@ -9,6 +9,7 @@ runs again from the last tour, until the tour uses only transitions that stay in
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Callable
@@ -16,6 +17,8 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components
 
 from .costs import Overrides, PassEnds, neighbour_lists
 from .exceptions import PlanningError
@@ -25,6 +28,8 @@ from .types import Area, Boat, Pass, Pose
 
 if TYPE_CHECKING:
     from .plan import PlanParams
+
+log = logging.getLogger(__name__)
 
 _UNREACHABLE_M = 1.0e7  # cost of a transition no water route joins: the search avoids it
 _MAX_ROUNDS = 20
@@ -116,6 +121,54 @@ class WaterCosts:
         return Overrides.from_dict(self.prices)
 
 
+class UnreachablePasses(PlanningError):
+    """Passes that no water route joins to the start (a basin behind a channel narrower than a turn)."""
+
+    def __init__(self, indices: list[int]) -> None:
+        super().__init__(f"{len(indices)} passes cannot be reached by water from the start pose.")
+        self.indices = indices
+
+
+def _cut_off(ends: PassEnds, u: np.ndarray, v: np.ndarray, prices: dict[tuple[int, int], float]) -> list[int]:
+    """Passes outside the start's component of the graph of water-feasible candidate transitions."""
+    n = ends.n_passes
+    ok = np.array([prices.get((a, b), prices.get((b, a), 0.0)) < _UNREACHABLE_M for a, b in zip(u.tolist(), v.tolist())])
+    pairs = np.arange(0, ends.n_nodes, 2)
+    rows = np.concatenate([u[ok], pairs])
+    cols = np.concatenate([v[ok], pairs + 1])
+    graph = sparse.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(ends.n_nodes, ends.n_nodes))
+    _, label = connected_components(graph, directed=False)
+    home = label[2 * n]
+    return [i for i in range(n) if label[2 * i] != home]
+
+
+def solve_reachable(
+    area: Area,
+    boat: Boat,
+    passes: list[Pass],
+    start: Pose,
+    params: PlanParams,
+    say: Callable[[str], None],
+    stage: dict[str, float],
+) -> tuple[WaterTour, list[Pass], list[Pass]]:
+    """``solve_in_water`` on the passes the start can reach by water; the others are returned apart.
+
+    Returns the tour, the passes it covers (renumbered 0..m-1, as the tour indexes them) and the
+    passes left out. Raises PlanningError when no pass at all can be reached.
+    """
+    try:
+        return solve_in_water(area, boat, passes, start, params, say, stage), passes, []
+    except UnreachablePasses as error:
+        lost = set(error.indices)
+        kept = [p for i, p in enumerate(passes) if i not in lost]
+        dropped = [p for i, p in enumerate(passes) if i in lost]
+        if not kept:
+            raise PlanningError("no pass can be reached by water from the start pose.") from error
+        log.warning("%d of %d passes cannot be reached by water from the start; planning the rest", len(dropped), len(passes))
+        kept = [Pass(i, p.points, p.kind, p.cell) for i, p in enumerate(kept)]
+        return solve_in_water(area, boat, kept, start, params, say, stage), kept, dropped
+
+
 def solve_in_water(
     area: Area,
     boat: Boat,
@@ -135,6 +188,9 @@ def solve_in_water(
     u = np.repeat(np.arange(ends.n_nodes), nb.shape[1])
     costs.check(u, nb.ravel())
     stage["costs"] = time.perf_counter() - t
+    lost = _cut_off(ends, u, nb.ravel(), costs.prices)
+    if lost:
+        raise UnreachablePasses(lost)
 
     say("tour")
     t = time.perf_counter()

@@ -150,7 +150,9 @@ class Roadmap:
             for ring in [part.exterior, *part.interiors]
         )
         spacing = max(1.5 * r, footprint_m, 2.0 * perimeter / max_positions)
-        offsets = sorted({round(max(1.1 * r, footprint_m / 2), 3), round(2.5 * r, 3)})
+        # the innermost contour follows channels narrower than a turn, where a boat can still
+        # sail straight through; the outer ones give room to turn
+        offsets = sorted({round(max(0.25 * footprint_m, 0.3 * r), 3), round(max(1.1 * r, footprint_m / 2), 3), round(2.5 * r, 3)})
         poses = np.concatenate([_contour_poses(water, c, spacing) for c in offsets])
         poses = poses[water.contains(poses[:, :2])]
         reach = 3.0 * spacing

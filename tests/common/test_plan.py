@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import shapely
 from shapely.geometry import box, mapping
 
 from common.area import load_area
@@ -109,3 +110,21 @@ def test_footprint_wider_than_area_is_refused():
     area = load_area(BUNDLED)
     with pytest.raises(InputError, match="wider than the area"):
         plan_coverage(area, Boat(2000.0, 6.0), start_in(area))
+
+
+def test_passes_beyond_reach_are_left_out_and_reported(caplog):
+    """Two ponds with no water between them: the boat covers its own pond and reports the other as unreached."""
+    from shapely.geometry import MultiPolygon, Polygon
+
+    from common.area import make_area
+
+    frame = LocalFrame(-81.27, 34.07)
+    ponds = MultiPolygon([Polygon([(0, 0), (120, 0), (120, 80), (0, 80)]), Polygon([(200, 0), (300, 0), (300, 80), (200, 80)])])
+    area = make_area(frame.to_lonlat(ponds))
+    start = area.cover.geoms[0].buffer(-20).representative_point()
+    with caplog.at_level("WARNING"):
+        plan = plan_coverage(area, Boat(10.0, 6.0), Pose(start.x, start.y, 0.0))
+    assert "cannot be reached by water" in caplog.text
+    far = area.cover.geoms[1].buffer(1.0)
+    assert all(not far.intersects(shapely.LineString(p.points)) for p in plan.passes)
+    assert plan.stats.unreached_m2 >= 0.95 * area.cover.geoms[1].area
