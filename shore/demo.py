@@ -1,0 +1,978 @@
+"""``shore demo``: a whole survey mission on one machine, over loopback, with optional faults.
+
+``run_demo(DemoParams(...))`` plans the area for K boats with DCRC, then starts:
+
+* the shore's Zenoh router in this process (:class:`shore.fleet_comms.ShoreComms`);
+* ONE ``sitl run --boats K`` process (MAVLink on UDP ports, one sonar pty per boat, JSON control on
+  its stdin), the homes being the plan's start poses and the bathymetry origin the first home;
+* K agents as real processes (``python -m agent.cli run --config boats/<boat>/agent.toml``), each
+  with its own config, state directory and log directory, as systemd would run them;
+
+assigns through the code path of ``shore assign --plan``, shows the fleet live (the ``shore status``
+table on a terminal, a plain progress line otherwise), injects the ``--fault`` specs
+(:mod:`shore.demo_faults`) on schedule, and once every boat is home writes ``plan.geojson``,
+``plan.png``, ``tracks.geojson``, ``tracks.png``, ``report.json``, ``report.md`` and
+``demo-log.json`` (events, acks, faults, acknowledged sonar fixes, the shore's final status) into the
+output folder. The agents' sonar logs are in ``logs/<boat>/``.
+
+Tracks come from the boats' telemetry, published at ``speedup * speed / 3`` Hz (one fix per ~3 m
+sailed, at most 50 Hz); where the telemetry has a hole (the shore was down) the positions of the
+boat's sonar log fill it.
+
+Every child runs in its own process group and is stopped (SIGTERM, then SIGKILL) in ``finally``;
+SIGTERM on the demo is turned into KeyboardInterrupt, so Ctrl-C and SIGTERM both leave nothing behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from common.exceptions import FlotillaError, InputError
+
+from .demo_faults import DemoFault, parse_fault
+
+log = logging.getLogger(__name__)
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO_LAKE = "estany_de_lilla.geojson"
+FLEET_ID = "demo"
+EXIT_UNFINISHED, EXIT_INTERRUPTED = 1, 130
+
+
+@dataclass(frozen=True)
+class DemoParams:
+    """What a demo run does (metres, m/s, simulated seconds unless named).
+
+    Parameters
+    ----------
+    fleet
+        Number of boats, >= 1.
+    area, navigable
+        Area GeoJSON to survey (default: the bundled lake) and where the boats may sail (default: the area).
+    footprint_m, radius_m, speed_mps
+        Sonar swath, planning turning radius, boat speed.
+    hull_radius_m
+        The simulated hulls' true minimum radius (default 5/6 of ``radius_m``; the planner keeps a margin).
+    speedup
+        Simulated seconds per wall second.
+    faults
+        ``--fault`` specs (grammar in :mod:`shore.demo_faults`).
+    starts
+        Start poses (lon, lat, compass heading degrees): one per boat, or empty for automatic ones.
+    out
+        Output folder.
+    search_time_s, seed
+        Fleet planner MinMax search time (wall seconds) and seed.
+    timeout_s
+        Wall seconds to wait for the boats after the assignment (default: from the longest route).
+    """
+
+    fleet: int = 3
+    area: str | None = None
+    navigable: str | None = None
+    footprint_m: float = 10.0
+    radius_m: float = 6.0
+    speed_mps: float = 2.0
+    hull_radius_m: float | None = None
+    speedup: float = 30.0
+    faults: tuple[str, ...] = ()
+    starts: tuple[tuple[float, float, float], ...] = ()
+    out: Path = Path("demo-out")
+    search_time_s: float = 3.0
+    seed: int = 0
+    timeout_s: float | None = None
+    quiet: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("footprint_m", "radius_m", "speed_mps", "speedup", "search_time_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"Expected {name} > 0, got {v!r}.")
+        if self.fleet < 1:
+            raise InputError(f"Expected --fleet K >= 1, got {self.fleet}.")
+        if not 0 < self.speed_mps <= 5:
+            raise InputError(f"Expected speed_mps in (0, 5] (the SITL's top speed), got {self.speed_mps}.")
+
+    @property
+    def hull_m(self) -> float:
+        return self.hull_radius_m if self.hull_radius_m is not None else self.radius_m * 5 / 6
+
+    @property
+    def telemetry_hz(self) -> float:
+        return min(50.0, max(2.0, self.speedup * self.speed_mps / 3.0))
+
+
+# ------------------------------------------------------------------ processes
+
+
+def _free_tcp() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _free_udp_run(n: int) -> int:
+    """A port P with P..P+n-1 all free for UDP on 127.0.0.1."""
+    for _ in range(200):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            base = int(s.getsockname()[1])
+        if base + n > 65535:
+            continue
+        socks = []
+        try:
+            for p in range(base, base + n):
+                u = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(u)
+                u.bind(("127.0.0.1", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for u in socks:
+                u.close()
+    raise FlotillaError("no run of free UDP ports on 127.0.0.1")
+
+
+def stop_group(proc: subprocess.Popen[Any] | None, timeout_s: float = 5.0) -> None:
+    """SIGTERM the child's process group, wait, then SIGKILL it if it is still there."""
+    if proc is None:
+        return
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            break
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            continue
+    try:  # the leader may be gone while others of its group live on
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    if proc.poll() is None:
+        proc.wait(timeout_s)
+
+
+class Sitl:
+    """The ``sitl run --boats K`` child: boat lines at start, JSON control requests on stdin."""
+
+    def __init__(
+        self, p: DemoParams, homes: Sequence[tuple[float, float]], base_port: int, log_path: Path
+    ) -> None:
+        cmd = [sys.executable, "-m", "sitl.cli", "run", "--boats", str(len(homes))]
+        for lon, lat in homes:
+            cmd.append(f"--home={lon:.8f},{lat:.8f}")
+        self.origin = homes[0]
+        cmd += [
+            f"--origin={self.origin[0]:.8f},{self.origin[1]:.8f}",
+            f"--turn-radius={p.hull_m:g}",
+            f"--speedup={p.speedup:g}",
+            f"--mavlink=udpin:127.0.0.1:{base_port}",
+            "--sonar-pty",
+            "--control=stdin",
+            f"--seed={p.seed}",
+        ]
+        self.cmd = cmd
+        self._log = log_path.open("ab")
+        self.proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._log,
+            text=True,
+            start_new_session=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        self._lock = threading.Lock()
+        self.boats: list[dict[str, str]] = []
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.extend(self._read(len(homes))), daemon=True)
+        reader.start()
+        reader.join(30)
+        if len(lines) < len(homes):
+            stop_group(self.proc)
+            raise FlotillaError(f"sitl did not start (exit {self.proc.poll()}, see {log_path})")
+        for line in lines:
+            self.boats.append(dict(kv.split("=", 1) for kv in line.split()))
+
+    def _read(self, n: int) -> list[str]:
+        assert self.proc.stdout is not None
+        out = []
+        while len(out) < n:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            if line.startswith("boat="):
+                out.append(line.strip())
+        return out
+
+    def request(self, req: dict[str, Any]) -> dict[str, Any]:
+        """One JSON control request and its reply."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        with self._lock:
+            self.proc.stdin.write(json.dumps(req) + "\n")
+            self.proc.stdin.flush()
+            reply: dict[str, Any] = json.loads(self.proc.stdout.readline() or '{"ok": false}')
+        return reply
+
+    def fault(self, spec: str) -> None:
+        reply = self.request({"cmd": "fault", "spec": spec})
+        if not reply.get("ok"):
+            raise FlotillaError(f"sitl refused fault {spec!r}: {reply.get('error')}")
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.request({"cmd": "stop"})
+                self.proc.wait(5)
+            except (OSError, ValueError, subprocess.TimeoutExpired):
+                pass
+        stop_group(self.proc)
+        self._log.close()
+
+
+class AgentProc:
+    """One boat's agent process, with its own config, key copy, state and log directories."""
+
+    def __init__(
+        self, boat: str, out: Path, p: DemoParams, mavlink: str, sonar: str, zenoh_ep: str, pub: Path
+    ):
+        self.boat = boat
+        self.dir = out / "boats" / boat
+        self.state_dir = self.dir / "state"
+        self.log_dir = out / "logs" / boat
+        for d in (self.state_dir, self.log_dir):
+            d.mkdir(parents=True, exist_ok=True)
+        self.config = self.dir / "agent.toml"
+        self.config.write_text(
+            "\n".join(
+                [
+                    f'boat_id = "{boat}"',
+                    f'fleet_id = "{FLEET_ID}"',
+                    f"turning_radius_m = {p.hull_m!r}",
+                    f"footprint_m = {p.footprint_m!r}",
+                    f'state_dir = "{self.state_dir}"',
+                    f'log_dir = "{self.log_dir}"',
+                    "[mavlink]",
+                    f'connection = "{mavlink}"',
+                    "heartbeat_timeout_s = 2.0",
+                    "[sonar]",
+                    f'device = "{sonar}"',
+                    "[telemetry]",
+                    f"rate_hz = {p.telemetry_hz!r}",
+                    "position_rate_hz = 2.0",
+                    "[zenoh]",
+                    f'connect = ["{zenoh_ep}"]',
+                    f'shore_public_key = "{pub}"',
+                    "",
+                ]
+            )
+        )
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.starts = 0
+
+    def start(self) -> None:
+        with (self.dir / "agent.log").open("ab") as err:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "agent.cli", "run", "--config", str(self.config)],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+                start_new_session=True,
+                env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            )
+        self.starts += 1
+
+    def kill(self) -> None:
+        """SIGKILL the whole process group (a crash, or the boat's computer dying)."""
+        if self.proc is not None and self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            self.proc.wait(5)
+
+    def stop(self) -> None:
+        stop_group(self.proc)
+
+
+# ------------------------------------------------------------------ what the shore hears
+
+
+@dataclass
+class FleetLog:
+    """Every telemetry, event and ack the shore received, per boat (thread-safe appends)."""
+
+    telemetry: dict[str, list[Any]] = field(default_factory=dict)
+    events: dict[str, list[Any]] = field(default_factory=dict)
+    acks: dict[str, list[Any]] = field(default_factory=dict)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    _subs: list[Any] = field(default_factory=list)
+
+    def attach(self, shore: Any) -> None:
+        """Subscribe to the fleet's telemetry, events and acks on ``shore``'s session."""
+        from common import protocol as proto
+
+        def on(topic: str, cls: Any, store: dict[str, list[Any]]) -> Callable[[Any], None]:
+            def cb(sample: Any) -> None:
+                try:
+                    msg = proto.decode(sample.payload.to_bytes(), cls)
+                except (proto.ProtocolError, ValueError):
+                    return
+                with self.lock:
+                    store.setdefault(msg.boat, []).append(msg)
+
+            return cb
+
+        s = shore.session
+        self._subs = [
+            s.declare_subscriber(
+                proto.key(shore.fleet, "*", "telemetry"), on("telemetry", proto.Telemetry, self.telemetry)
+            ),
+            s.declare_subscriber(proto.key(shore.fleet, "*", "event"), on("event", proto.Event, self.events)),
+            s.declare_subscriber(proto.key(shore.fleet, "*", "ack"), on("ack", proto.Ack, self.acks)),
+        ]
+
+    def detach(self) -> None:
+        for sub in self._subs:
+            try:
+                sub.undeclare()
+            except Exception as error:  # noqa: BLE001 - the session may already be closed
+                log.debug("undeclare: %s", error)
+        self._subs = []
+
+    def kinds(self, boat: str) -> list[str]:
+        with self.lock:
+            return [e.kind for e in self.events.get(boat, [])]
+
+    def first(self, boat: str, kind: str, after: float) -> Any:
+        with self.lock:
+            return next((e for e in self.events.get(boat, []) if e.kind == kind and e.t >= after), None)
+
+    def last_telemetry(self, boat: str) -> Any:
+        with self.lock:
+            tm = self.telemetry.get(boat)
+            return tm[-1] if tm else None
+
+    def acked_fixes(self, boat: str) -> int:
+        """Sonar fixes the boat reported as logged: the sum of the counter's maxima over agent restarts."""
+        with self.lock:
+            counts = [t.sonar_fixes for t in self.telemetry.get(boat, [])]
+        total, run_max, prev = 0, 0, 0
+        for c in counts:
+            if c < prev:  # the agent restarted: its counter started again from 0
+                total += run_max
+                run_max = 0
+            run_max, prev = max(run_max, c), c
+        return total + run_max
+
+
+def _open_shore(ep: str, key: Any, state_dir: Path, fleet_log: FleetLog) -> Any:
+    from .fleet_comms import ShoreComms
+
+    shore = ShoreComms(FLEET_ID, private_key=key, listen=[ep], lease_ms=2000, state_dir=state_dir)
+    fleet_log.attach(shore)
+    return shore
+
+
+def _close_shore(shore: Any, fleet_log: FleetLog) -> None:
+    if shore is not None:
+        fleet_log.detach()
+        shore.close()
+
+
+# ------------------------------------------------------------------ planning
+
+
+def _area_label(path: str | None) -> str:
+    if path is None:
+        return str(Path("shore") / "data" / DEMO_LAKE)
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
+def demo_starts(area: Any, radius_m: float, k: int) -> list[tuple[float, float, float]]:
+    """K start poses near the area's south end, heading north, 3 r apart east-west where there is room
+    (at least 2 r from the shore); a boat without room starts at the first pose."""
+    import numpy as np
+    from shapely.geometry import Point
+
+    from .cli import demo_start
+
+    lon, lat, hdg = demo_start(area, radius_m)
+    x0, y0 = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
+    inner = area.navigable.buffer(-2 * radius_m)
+    out = [(lon, lat, hdg)]
+    for i in range(1, k):
+        x, y = float(x0[0]) + 3 * radius_m * ((i + 1) // 2) * (1 if i % 2 else -1), float(y0[0])
+        if inner.contains(Point(x, y)) and area.cover.contains(Point(x, y)):
+            la, lt = area.frame.to_lonlat_xy([x], [y])
+            out.append((float(la[0]), float(lt[0]), hdg))
+        else:
+            out.append((lon, lat, hdg))
+    return out
+
+
+def _plan(p: DemoParams, area: Any, starts: Sequence[tuple[float, float, float]]) -> Any:
+    import warnings
+
+    import numpy as np
+
+    from common.fleet import FleetParams, fleet_props, plan_fleet
+    from common.plan import PlanParams
+    from common.plan_geojson import coverage_estimate, plan_to_geojson
+    from common.types import Boat, Pose, compass_to_heading
+
+    from .plot import plot_plan
+
+    poses = []
+    for lon, lat, hdg in starts:
+        x, y = area.frame.to_local_xy(np.array([lon]), np.array([lat]))
+        poses.append(Pose(float(x[0]), float(y[0]), compass_to_heading(hdg)))
+    params = PlanParams(seed=p.seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plan = plan_fleet(
+            area,
+            Boat(p.footprint_m, p.radius_m, p.speed_mps),
+            poses,
+            p.fleet,
+            "dcrc",
+            params,
+            None,
+            FleetParams(p.search_time_s),
+        )
+    doc = plan_to_geojson(plan, fleet_props(plan), params=params, coverage=coverage_estimate(plan))
+    (p.out / "plan.geojson").write_text(json.dumps(doc, allow_nan=False), encoding="utf-8")
+    plot_plan(plan, p.out / "plan.png")
+    return plan
+
+
+# ------------------------------------------------------------------ live view
+
+
+class _View:
+    """``shore status`` live (rich, on stderr) on a terminal; a plain progress line every 5 s otherwise."""
+
+    def __init__(self, quiet: bool) -> None:
+        from rich.console import Console
+
+        self.console = Console(stderr=True)
+        self.live: Any = None
+        self.quiet = quiet
+        self._last = 0.0
+        if not quiet and self.console.is_terminal:
+            from rich.live import Live
+            from rich.text import Text
+
+            self.live = Live(Text("starting ..."), console=self.console, refresh_per_second=2)
+            self.live.start()
+
+    def say(self, text: str) -> None:
+        if self.quiet:
+            return
+        if self.live is not None:
+            self.live.console.print(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def update(self, shore: Any, sim_s: float, line: str) -> None:
+        if self.quiet:
+            return
+        if self.live is not None:
+            from rich.console import Group
+            from rich.text import Text
+
+            from .commands_fleet import _table
+
+            head = Text(f"mission time {sim_s:6.0f} s (simulated)   {line}")
+            self.live.update(
+                Group(head, _table(shore)) if shore is not None else Group(head, Text("shore DOWN"))
+            )
+        elif time.monotonic() - self._last >= 5.0:
+            self._last = time.monotonic()
+            print(f"[demo] {sim_s:6.0f} s: {line}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.live is not None:
+            self.live.stop()
+
+
+# ------------------------------------------------------------------ the run
+
+
+def _sigterm(_sig: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def _prepare_out(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    for sub in ("boats", "logs", "keys", "shore_state"):
+        shutil.rmtree(out / sub, ignore_errors=True)
+    for name in ("sitl.log", "tracks.geojson", "tracks.png", "report.json", "report.md", "demo-log.json"):
+        (out / name).unlink(missing_ok=True)
+
+
+def run_demo(p: DemoParams) -> int:
+    """Run the demo; returns 0 when every boat finished (or died as a fault said), 1 otherwise."""
+    from common import signing
+    from common.area import load_area
+
+    faults = [parse_fault(s, p.fleet) for s in p.faults]
+    wall0 = time.monotonic()
+    out = p.out.resolve()
+    _prepare_out(out)
+    p = DemoParams(**{**p.__dict__, "out": out})
+    area_path = p.area or str(files("shore").joinpath("data", DEMO_LAKE))
+    area = load_area(area_path, p.navigable)
+    starts = list(p.starts) or demo_starts(area, p.radius_m, p.fleet)
+    if len(starts) == 1 and p.fleet > 1:
+        starts = starts * p.fleet
+    if len(starts) != p.fleet:
+        raise InputError(f"expected one --start per boat ({p.fleet}), got {len(starts)}")
+    view = _View(p.quiet)
+    view.say(f"demo: planning {p.fleet} boats (DCRC) on {_area_label(p.area)} ...")
+    plan = _plan(p, area, starts)
+    boats = [r.boat for r in plan.routes]
+    view.say(f"demo: planned {', '.join(f'{r.boat} {r.length_m / 1000:.2f} km' for r in plan.routes)}")
+
+    key = signing.generate()
+    (out / "keys").mkdir()
+    signing.save_private_key(key, out / "keys" / "shore.key")
+    signing.save_public_key(key.public_key(), out / "keys" / "shore.pub")
+    ep = f"tcp/127.0.0.1:{_free_tcp()}"
+    fleet_log = FleetLog()
+    record: dict[str, Any] = {"faults": [], "gone": {}, "endpoint": ep}
+    sitl: Sitl | None = None
+    agents: dict[str, AgentProc] = {}
+    shore: Any = None
+    old_term = signal.signal(signal.SIGTERM, _sigterm)
+    interrupted = False
+    t0_unix = time.time()
+    finished: dict[str, Any] = {}
+    dead: set[str] = set()
+    try:
+        homes = [(s[0], s[1]) for s in starts[: len(boats)]]
+        sitl = Sitl(p, homes, _free_udp_run(len(boats)), out / "sitl.log")
+        shore = _open_shore(ep, key, out / "shore_state", fleet_log)
+        for i, boat in enumerate(boats):
+            b = sitl.boats[i]
+            mav = "udpout:" + b["mavlink"].removeprefix("udpin:")
+            agents[boat] = AgentProc(boat, out, p, mav, b["sonar"], ep, out / "keys" / "shore.pub")
+            agents[boat].start()
+        view.say(
+            f"demo: sitl pid {sitl.proc.pid}, agents {', '.join(str(a.proc.pid) for a in agents.values() if a.proc)}; waiting for the boats"
+        )
+        if not shore.wait(lambda st: all(b in st and st[b].alive for b in boats), 60):
+            raise FlotillaError("the agents did not join the shore within 60 s (see boats/*/agent.log)")
+        payloads = _payloads(p, out, plan, boats)
+        results = shore.assign(payloads, timeout_s=30, progress=lambda b, m: view.say(f"{b:>10}: {m}"))
+        bad = [r for r in results if not r.accepted]
+        if bad:
+            raise FlotillaError("; ".join(f"{r.boat}: {r.reason}" for r in bad))
+        t0, t0_unix = time.monotonic(), time.time()
+        version = results[0].version
+        record["version"] = version
+        longest = max(r.length_m for r in plan.routes)
+        timeout = p.timeout_s or longest / p.speed_mps * 2.5 / p.speedup + 60
+        todo = _schedule(faults)
+        while True:
+            sim_s = (time.monotonic() - t0) * p.speedup
+            while todo and todo[0][0] <= sim_s:
+                _, action, fault = todo.pop(0)
+                shore = _act(
+                    action,
+                    fault,
+                    p,
+                    sitl,
+                    agents,
+                    shore,
+                    ep,
+                    key,
+                    out,
+                    fleet_log,
+                    payloads,
+                    dead,
+                    record,
+                    view,
+                    sim_s,
+                )
+            for b in boats:
+                if b not in finished:
+                    ev = fleet_log.first(b, "finished", t0_unix - 0.5)
+                    if ev is not None:
+                        finished[b] = ev
+                        view.say(f"demo: {b} finished at {(ev.t - t0_unix) * p.speedup:.0f} s")
+            _note_gone(shore, dead, record)
+            if all(b in finished or b in dead for b in boats) and not todo:
+                break
+            if time.monotonic() - t0 > timeout:
+                view.say(
+                    f"demo: timeout after {timeout:.0f} s wall; unfinished: {[b for b in boats if b not in finished and b not in dead]}"
+                )
+                break
+            view.update(shore, sim_s, _progress_line(fleet_log, boats, finished, dead))
+            time.sleep(0.2)
+        if shore is not None:
+            time.sleep(0.5)
+            from .commands_fleet import _status_rows
+
+            record["shore_status"] = _status_rows(shore)
+    except KeyboardInterrupt:
+        interrupted = True
+        view.say("demo: interrupted; stopping the fleet")
+    finally:
+        view.close()
+        for a in agents.values():
+            a.stop()
+        if sitl is not None:
+            sitl.stop()
+        _close_shore(shore, fleet_log)
+        signal.signal(signal.SIGTERM, old_term)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    record["wall_s"] = round(time.monotonic() - wall0, 1)
+    ok = _write_outputs(p, plan, area, boats, fleet_log, finished, dead, t0_unix, sitl, record, agents)
+    if not p.quiet:
+        print((out / "report.md").read_text())
+        print(f"demo: wall time {record['wall_s']:.0f} s; outputs in {out}")
+    return 0 if ok else EXIT_UNFINISHED
+
+
+def _payloads(p: DemoParams, out: Path, plan: Any, boats: list[str]) -> dict[str, tuple[int, bytes]]:
+    """Signed-to-be assignments, exactly as ``shore assign --plan plan.geojson`` builds them."""
+    from .commands_fleet import _payloads as assign_payloads
+    from .fleet_config import BoatEntry, FleetConfig
+
+    cfg = FleetConfig(
+        fleet=FLEET_ID,
+        boats=tuple(BoatEntry(b, None, p.radius_m, p.speed_mps) for b in boats),
+        footprint_m=p.footprint_m,
+        turning_radius_m=p.radius_m,
+        speed_mps=p.speed_mps,
+    )
+    args = argparse.Namespace(plan=str(out / "plan.geojson"), geofence=None)
+    return assign_payloads(args, cfg, cfg.boats_for(len(boats)))
+
+
+def _schedule(faults: Sequence[DemoFault]) -> list[tuple[float, str, DemoFault]]:
+    todo: list[tuple[float, str, DemoFault]] = []
+    for f in faults:
+        todo.append((f.at_s, "start", f))
+        if f.until_s is not None:
+            todo.append((f.until_s, "end", f))
+    todo.sort(key=lambda x: x[0])
+    return todo
+
+
+def _act(
+    action: str,
+    f: DemoFault,
+    p: DemoParams,
+    sitl: Sitl,
+    agents: dict[str, AgentProc],
+    shore: Any,
+    ep: str,
+    key: Any,
+    out: Path,
+    fleet_log: FleetLog,
+    payloads: dict[str, tuple[int, bytes]],
+    dead: set[str],
+    record: dict[str, Any],
+    view: _View,
+    sim_s: float,
+) -> Any:
+    """Carry out one scheduled fault action; returns the (possibly new) shore session."""
+    boat = f"boat{f.boat}" if f.boat is not None else None
+    entry = {"spec": f.spec, "action": action, "at_s": round(sim_s, 1), "t": time.time()}
+    view.say(f"demo: fault {f.spec} ({action}) at {sim_s:.0f} s")
+    if f.name == "shore-down":
+        if action == "start":
+            _close_shore(shore, fleet_log)
+            shore = None
+        else:
+            shore = _open_shore(ep, key, out / "shore_state", fleet_log)
+    elif f.name == "agent-kill" and boat is not None:
+        if action == "start":
+            agents[boat].kill()
+            if f.until_s is None:
+                agents[boat].start()
+        else:
+            agents[boat].start()
+    elif f.name == "sitl-kill" and boat is not None:
+        sitl.fault(f"{f.boat}:link-drop=1000000000")
+        agents[boat].kill()
+        dead.add(boat)
+        record["gone"][boat] = {"killed_t": time.time(), "seen_gone_after_s": None}
+    elif f.name == "forged" and boat is not None:
+        entry["forged_version"] = _forge(shore, boat, payloads[boat][1])
+    else:
+        sitl.fault(f.sitl_spec(repair=action == "end"))
+    record["faults"].append(entry)
+    return shore
+
+
+def _forge(shore: Any, boat: str, payload: bytes) -> int | None:
+    """Put on ``boat``'s assignment key a newer assignment signed by a key the boats do not know."""
+    import msgspec
+
+    from common import assignment as am
+    from common import protocol as proto
+    from common import signing
+
+    if shore is None:
+        return None
+    a = am.decode(payload)
+    forged = msgspec.structs.replace(a, version=int(time.time() * 1000))
+    env = signing.sign(signing.generate(), am.encode(forged))
+    shore.session.put(proto.key(FLEET_ID, boat, "assignment"), env)
+    return forged.version
+
+
+def _note_gone(shore: Any, dead: set[str], record: dict[str, Any]) -> None:
+    if shore is None:
+        return
+    for boat in dead:
+        g = record["gone"].get(boat)
+        st = shore.boats.get(boat)
+        if g is not None and g["seen_gone_after_s"] is None and st is not None and not st.alive:
+            g["seen_gone_after_s"] = round(time.time() - g["killed_t"], 2)
+
+
+def _progress_line(fleet_log: FleetLog, boats: list[str], finished: dict[str, Any], dead: set[str]) -> str:
+    parts = []
+    for b in boats:
+        tm = fleet_log.last_telemetry(b)
+        state = "home" if b in finished else "DEAD" if b in dead else (tm.mode if tm else "-")
+        parts.append(f"{b} {tm.passes_done if tm else 0}/{tm.passes_total if tm else 0} {state}")
+    return ", ".join(parts)
+
+
+def _write_outputs(
+    p: DemoParams,
+    plan: Any,
+    area: Any,
+    boats: list[str],
+    fleet_log: FleetLog,
+    finished: dict[str, Any],
+    dead: set[str],
+    t0_unix: float,
+    sitl: Sitl | None,
+    record: dict[str, Any],
+    agents: dict[str, AgentProc],
+) -> bool:
+    from . import tracks as tk
+    from .report import BoatReport, report_json, write_report
+
+    out = p.out
+    gap_s = max(0.5, 4.0 / p.telemetry_hz)
+    tracks: dict[str, list[tk.Fix]] = {}
+    for b in boats:
+        end = finished[b].t if b in finished else float("inf")
+        with fleet_log.lock:
+            tel = [
+                (t.t, t.lon, t.lat)
+                for t in fleet_log.telemetry.get(b, [])
+                if t.lon is not None and t.lat is not None
+            ]
+        tel = [f for f in tel if t0_unix - 0.5 <= f[0] <= end]
+        sonar = [f for f in tk.sonar_positions(out / "logs" / b) if t0_unix <= f[0] <= end]
+        tracks[b] = tk.fill_gaps(tel, sonar, gap_s) if tel else sonar
+        if b in dead and b in record["gone"]:
+            kill_t = record["gone"][b]["killed_t"]
+            tracks[b] = [f for f in tracks[b] if f[0] <= kill_t]
+    xy = {b: tk.local_xy(area.frame, tr) for b, tr in tracks.items()}
+    seen = tk.swath(xy.values(), p.footprint_m)
+    cov = tk.coverage(area.cover, seen)
+    tk.tracks_geojson(tracks, out / "tracks.geojson")
+    tk.plot_tracks(plan, xy, area.cover.difference(seen), cov, out / "tracks.png")
+    reports = []
+    for r in plan.routes:
+        b = r.boat
+        tm = fleet_log.last_telemetry(b)
+        ev = finished.get(b)
+        done = (
+            int(ev.data.get("passes_done", tm.passes_done if tm else 0))
+            if ev
+            else (tm.passes_done if tm else 0)
+        )
+        replans = []
+        with fleet_log.lock:
+            evs = list(fleet_log.events.get(b, []))
+        for e in evs:
+            if e.kind == "replanned" and e.t >= t0_unix - 0.5:
+                d = e.data
+                replans.append(
+                    {
+                        "at_s": round((e.t - t0_unix) * p.speedup, 1),
+                        "old_radius_m": float(d.get("old_radius_m", d.get("old_radius", p.radius_m))),
+                        "new_radius_m": float(
+                            d.get("new_radius_m", d.get("radius_m", d.get("new_radius", math.nan)))
+                        ),
+                    }
+                )
+        reports.append(
+            BoatReport(
+                boat=b,
+                planned_m=r.length_m,
+                sailed_m=tk.length_m(xy[b]),
+                passes=len(r.visits),
+                passes_done=done,
+                replans=replans,
+                sonar_fixes=tk.count_rows(out / "logs" / b),
+                time_s=(ev.t - t0_unix) * p.speedup if ev else None,
+                status="finished" if ev else "dead" if b in dead else "unfinished",
+            )
+        )
+    inputs = {
+        "area": _area_label(p.area),
+        "footprint_m": p.footprint_m,
+        "turning_radius_m": p.radius_m,
+        "speedup": p.speedup,
+        "fleet": p.fleet,
+    }
+    origin = sitl.origin if sitl is not None else (math.nan, math.nan)
+    doc = report_json(inputs, cov, float(getattr(plan.stats, "ideal_m", 0.0)), origin, reports)
+    notes = [
+        (f"Wall time {record.get('wall_s', 0):.0f} s on {os.cpu_count()} cores; telemetry {p.telemetry_hz:g} Hz "
+        f"(wall) per boat, tracks from it, holes filled from the sonar logs."),
+        f"Simulated hulls turn down to {p.hull_m:g} m; planned with {p.radius_m:g} m.",
+    ]
+    if p.faults:
+        notes.append("Faults: " + ", ".join(f"`{s}`" for s in p.faults) + ".")
+    write_report(out, doc, reports, max(r.length_m for r in plan.routes), notes)
+    with fleet_log.lock:
+        record["boats"] = {
+            b: {
+                "acked_sonar_fixes": 0,
+                "telemetry": len(fleet_log.telemetry.get(b, [])),
+                "passes_done_series": _dedupe([t.passes_done for t in fleet_log.telemetry.get(b, [])]),
+                "events": [
+                    {
+                        "kind": e.kind,
+                        "at_s": round((e.t - t0_unix) * p.speedup, 1),
+                        "detail": e.detail,
+                        "data": e.data,
+                    }
+                    for e in fleet_log.events.get(b, [])
+                ],
+                "acks": [
+                    {"version": a.version, "accepted": a.accepted, "reason": a.reason}
+                    for a in fleet_log.acks.get(b, [])
+                ],
+                "agent_starts": agents[b].starts if b in agents else 0,
+            }
+            for b in boats
+        }
+    for b in boats:
+        record["boats"][b]["acked_sonar_fixes"] = fleet_log.acked_fixes(b)
+    record["sitl_cmd"] = sitl.cmd if sitl is not None else None
+    (out / "demo-log.json").write_text(json.dumps(record, indent=1, default=str), encoding="utf-8")
+    return all(b in finished or b in dead for b in boats)
+
+
+def _dedupe(xs: Sequence[int]) -> list[int]:
+    out: list[int] = []
+    for x in xs:
+        if not out or out[-1] != x:
+            out.append(x)
+    return out
+
+
+# ------------------------------------------------------------------ CLI
+
+
+def add_demo_command(sub: Any) -> None:
+    """Register ``shore demo`` on the ``shore`` subparsers."""
+    from .cli import lonlat_heading, positive_float, positive_int
+
+    d = sub.add_parser(
+        "demo",
+        help="sail a simulated fleet over the bundled lake (or an area) end to end, with optional faults",
+        allow_abbrev=False,
+        description="Plan with DCRC, start a shore router, one SITL process and K agents on loopback, "
+        "assign, watch the boats sail, and write plan, tracks and report. Fault grammar: "
+        "TARGET:NAME[=ARGS][@T[-T2]] in simulated seconds after the assignment, e.g. "
+        "boat2:steering=2.0@120, boat1:reboot@60, link:shore-down@30-90, boat3:sonar=garbage@20-80, "
+        "boat1:agent-kill@45, boat1:forged@40, boat2:sitl-kill@100.",
+    )
+    d.add_argument("--fleet", metavar="K", type=positive_int, default=3, help="number of boats (default 3)")
+    d.add_argument("--area", metavar="AREA.geojson", help="area to survey (default: the bundled lake)")
+    d.add_argument("--navigable", metavar="NAV.geojson", help="where the boats may sail (default: the area)")
+    d.add_argument(
+        "--footprint", metavar="S", type=positive_float, default=10.0, help="sonar footprint, m (10)"
+    )
+    d.add_argument(
+        "--radius", metavar="R", type=positive_float, default=6.0, help="planning turning radius, m (6)"
+    )
+    d.add_argument("--speed", metavar="MPS", type=positive_float, default=2.0, help="boat speed, m/s (2)")
+    d.add_argument(
+        "--speedup", metavar="X", type=positive_float, default=30.0, help="simulated s per wall s (30)"
+    )
+    d.add_argument(
+        "--start",
+        metavar="LON,LAT[,HEADING_DEG]",
+        type=lonlat_heading,
+        action="append",
+        default=None,
+        help="start pose per boat (repeat), or one for all (default: near the area's south end)",
+    )
+    d.add_argument(
+        "--fault", metavar="SPEC", action="append", default=[], help="fault to inject (repeatable)"
+    )
+    d.add_argument(
+        "--search-time", metavar="SEC", type=positive_float, default=3.0, help="MinMax search time (3)"
+    )
+    d.add_argument("--timeout", metavar="SEC", type=positive_float, default=None, help="wall seconds to wait")
+    d.add_argument(
+        "-o", "--output", metavar="DIR", default="demo-out", help="output folder (default demo-out)"
+    )
+    d.add_argument("--quiet", action="store_true", help="no live view and no report on stdout")
+
+
+def run_demo_command(args: argparse.Namespace) -> int:
+    """``shore demo`` → :func:`run_demo`."""
+    return run_demo(
+        DemoParams(
+            fleet=args.fleet,
+            area=args.area,
+            navigable=args.navigable,
+            footprint_m=args.footprint,
+            radius_m=args.radius,
+            speed_mps=args.speed,
+            speedup=args.speedup,
+            faults=tuple(args.fault),
+            starts=tuple(args.start or ()),
+            out=Path(args.output),
+            search_time_s=args.search_time,
+            timeout_s=args.timeout,
+            quiet=args.quiet,
+        )
+    )
+
+
+__all__ = ["DemoParams", "add_demo_command", "demo_starts", "run_demo", "run_demo_command"]

@@ -1,0 +1,127 @@
+"""The demo's ``report.json`` and ``report.md``: per boat planned vs sailed, and the paper-style table.
+
+``report.json`` keys (scripts rely on them): ``inputs`` {``area``, ``footprint_m``,
+``turning_radius_m``, ``speedup``, ``fleet``}, ``coverage``, ``max_m``, ``ideal_m``,
+``bathymetry_origin`` [lon, lat], ``boats``: [{``boat``, ``planned_m``, ``sailed_m``, ``passes``,
+``passes_done``, ``replans`` [{``at_s``, ``old_radius_m``, ``new_radius_m``}], ``sonar_fixes``}].
+The paper-style table follows Table II of Karapetyan et al. (ICRA 2018): the longest route of the
+fleet against the ideal, the single-boat tour length divided by k.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass
+class BoatReport:
+    """One boat's figures (metres, simulated seconds)."""
+
+    boat: str
+    planned_m: float
+    sailed_m: float
+    passes: int
+    passes_done: int
+    replans: list[dict[str, float]] = field(default_factory=list)
+    sonar_fixes: int = 0
+    time_s: float | None = None  # simulated seconds from acceptance to 'finished' (report.md only)
+    status: str = ""  # finished, dead, unfinished (report.md only)
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "boat": self.boat,
+            "planned_m": round(self.planned_m, 1),
+            "sailed_m": round(self.sailed_m, 1),
+            "passes": self.passes,
+            "passes_done": self.passes_done,
+            "replans": self.replans,
+            "sonar_fixes": self.sonar_fixes,
+        }
+
+
+def report_json(
+    inputs: Mapping[str, Any],
+    coverage: float,
+    ideal_m: float,
+    origin: Sequence[float],
+    boats: Sequence[BoatReport],
+) -> dict[str, Any]:
+    """The ``report.json`` document (exactly the documented keys)."""
+    return {
+        "inputs": dict(inputs),
+        "coverage": round(coverage, 5),
+        "max_m": round(max((b.sailed_m for b in boats), default=0.0), 1),
+        "ideal_m": round(ideal_m, 1),
+        "bathymetry_origin": [round(float(origin[0]), 8), round(float(origin[1]), 8)],
+        "boats": [b.as_json() for b in boats],
+    }
+
+
+def _km(m: float) -> str:
+    return f"{m / 1000:.2f}"
+
+
+def paper_table(doc: Mapping[str, Any], planned_max_m: float) -> str:
+    """The paper-style table (Table II): max distance per boat vs the ideal, planned and sailed."""
+    k, ideal = doc["inputs"]["fleet"], doc["ideal_m"]
+    ratio = lambda m: f"{m / ideal:.3f}" if ideal > 0 else "-"
+    return "\n".join(
+        [
+            "| k | ideal (km) | max planned (km) | planned / ideal | max sailed (km) | sailed / ideal |",
+            "|---|---|---|---|---|---|",
+            (f"| {k} | {_km(ideal)} | {_km(planned_max_m)} | {ratio(planned_max_m)} | "
+            f"{_km(doc['max_m'])} | {ratio(doc['max_m'])} |"),
+        ]
+    )
+
+
+def boats_table(boats: Sequence[BoatReport]) -> str:
+    """Per boat: planned and sailed distance, time, passes, replans, sonar fixes, outcome."""
+    rows = [
+        "| boat | planned (km) | sailed (km) | time (min, simulated) | passes done | replans | sonar fixes | status |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for b in boats:
+        t = "-" if b.time_s is None else f"{b.time_s / 60:.1f}"
+        rp = ", ".join(
+            f"{r['old_radius_m']:g}→{r['new_radius_m']:g} m at {r['at_s']:.0f} s" for r in b.replans
+        )
+        rows.append(
+            f"| {b.boat} | {_km(b.planned_m)} | {_km(b.sailed_m)} | {t} | {b.passes_done}/{b.passes} | "
+            f"{rp or '0'} | {b.sonar_fixes} | {b.status} |"
+        )
+    return "\n".join(rows)
+
+
+def write_report(
+    out: Path, doc: Mapping[str, Any], boats: Sequence[BoatReport], planned_max_m: float, notes: Sequence[str]
+) -> None:
+    """Write ``report.json`` and ``report.md`` into ``out``."""
+    (out / "report.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
+    i = doc["inputs"]
+    md = [
+        "# Flotilla demo report",
+        "",
+        (f"Area `{i['area']}`, {i['fleet']} boats, footprint {i['footprint_m']:g} m, turning radius "
+        f"{i['turning_radius_m']:g} m, speed-up ×{i['speedup']:g}. Coverage of the area by the sailed "
+        f"tracks (within s/2): **{100 * doc['coverage']:.2f} %**."),
+        "",
+        "## Paper-style table (max distance per boat vs ideal, as Table II of Karapetyan et al. 2018)",
+        "",
+        paper_table(doc, planned_max_m),
+        "",
+        "## Boats",
+        "",
+        boats_table(boats),
+        "",
+        *[f"* {n}" for n in notes],
+        "",
+    ]
+    (out / "report.md").write_text("\n".join(md), encoding="utf-8")
+
+
+__all__ = ["BoatReport", "boats_table", "paper_table", "report_json", "write_report"]

@@ -1,0 +1,165 @@
+"""Sailed tracks: built from the boats' telemetry, measured, written as GeoJSON and drawn.
+
+A track is a time-ordered list of ``(t, lon, lat)`` (Unix seconds, degrees). ``fill_gaps`` inserts
+the positions of the boat's sonar log (``time_utc,lat,lon,...`` rows) where the telemetry has a hole
+(the shore was down, the link dropped), so the track stays the boat's real path.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import itertools
+import json
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from shapely.geometry import LineString, MultiLineString
+from shapely.geometry.base import BaseGeometry
+
+Fix = tuple[float, float, float]  # t (Unix s), lon, lat
+
+
+def sonar_positions(log_dir: str | Path) -> list[Fix]:
+    """``(t, lon, lat)`` of every row with a position in the ``sonar-*.csv`` files of ``log_dir``."""
+    out: list[Fix] = []
+    for path in sorted(Path(log_dir).glob("sonar-*.csv")):
+        for line in path.read_text(encoding="ascii", errors="replace").splitlines()[1:]:
+            parts = line.split(",")
+            if len(parts) < 3 or not parts[1] or not parts[2]:
+                continue
+            try:
+                t = dt.datetime.fromisoformat(parts[0]).timestamp()
+                out.append((t, float(parts[2]), float(parts[1])))
+            except ValueError:
+                continue
+    out.sort()
+    return out
+
+
+def count_rows(log_dir: str | Path) -> int:
+    """Data rows (sonar fixes) in the ``sonar-*.csv`` files of ``log_dir``."""
+    n = 0
+    for path in Path(log_dir).glob("sonar-*.csv"):
+        n += max(0, sum(1 for line in path.read_bytes().splitlines() if line.strip()) - 1)
+    return n
+
+
+def fill_gaps(track: Sequence[Fix], extra: Sequence[Fix], gap_s: float) -> list[Fix]:
+    """``track`` plus the ``extra`` fixes that fall in its holes longer than ``gap_s`` (and after its end)."""
+    if not track:
+        return list(extra)
+    out = list(track)
+    ts = [f[0] for f in track]
+    holes = [(a, b) for a, b in itertools.pairwise(ts) if b - a > gap_s]
+    holes.append((ts[-1] + gap_s, float("inf")))
+    for f in extra:
+        if any(a < f[0] < b for a, b in holes):
+            out.append(f)
+    out.sort()
+    return out
+
+
+def local_xy(frame: Any, track: Sequence[Fix]) -> np.ndarray:
+    """The track in the area's local frame, metres, shape (n, 2)."""
+    if not track:
+        return np.zeros((0, 2))
+    arr = np.asarray(track, dtype=float)
+    x, y = frame.to_local_xy(arr[:, 1], arr[:, 2])
+    return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+
+
+def length_m(xy: np.ndarray) -> float:
+    """Polyline length, metres."""
+    return float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
+
+
+def swath(tracks_xy: Iterable[np.ndarray], footprint_m: float) -> BaseGeometry:
+    """What the sonar saw: the tracks buffered by s/2 (flat ends), local frame."""
+    lines = [LineString(xy) for xy in tracks_xy if len(xy) > 1]
+    return MultiLineString(lines).buffer(footprint_m / 2, cap_style="flat") if lines else LineString()
+
+
+def coverage(cover: BaseGeometry, seen: BaseGeometry) -> float:
+    """Fraction of ``cover`` inside ``seen``."""
+    return float(seen.intersection(cover).area / cover.area) if cover.area > 0 else 0.0
+
+
+def tracks_geojson(tracks: Mapping[str, Sequence[Fix]], path: str | Path) -> None:
+    """Write a FeatureCollection: per boat ``kind: "track"``, ``boat``, ``n_fixes``, a lon/lat LineString."""
+    feats = [
+        {
+            "type": "Feature",
+            "geometry": {"type": "LineString", "coordinates": [[round(f[1], 8), round(f[2], 8)] for f in tr]},
+            "properties": {
+                "kind": "track",
+                "boat": boat,
+                "n_fixes": len(tr),
+                "t_start": tr[0][0] if tr else None,
+                "t_end": tr[-1][0] if tr else None,
+            },
+        }
+        for boat, tr in sorted(tracks.items())
+    ]
+    Path(path).write_text(json.dumps({"type": "FeatureCollection", "features": feats}), encoding="utf-8")
+
+
+def plot_tracks(
+    plan: Any, tracks_xy: Mapping[str, np.ndarray], gaps: BaseGeometry, cov: float, path: str | Path
+) -> None:
+    """Draw planned routes (thin, dashed) against sailed tracks (solid), coverage gaps shaded red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import _draw_water
+
+    area = plan.area
+    fig, ax = plt.subplots(figsize=(8, 8))
+    _draw_water(ax, area.cover, "#1f4e79", "-", 1)
+    minx, miny, maxx, maxy = area.cover.bounds
+    for tr in tracks_xy.values():
+        if len(tr):
+            minx, miny = min(minx, float(tr[:, 0].min())), min(miny, float(tr[:, 1].min()))
+            maxx, maxy = max(maxx, float(tr[:, 0].max())), max(maxy, float(tr[:, 1].max()))
+    pad = 0.04 * max(maxx - minx, maxy - miny)
+    ax.set_xlim(minx - pad, maxx + pad)
+    ax.set_ylim(miny - pad, maxy + pad)
+    for g in getattr(gaps, "geoms", [gaps]):
+        if g.is_empty or g.geom_type != "Polygon":
+            continue
+        ax.fill(*g.exterior.xy, color="#d62728", alpha=0.55, lw=0, zorder=2)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, route in enumerate(plan.routes):
+        c = colours[i % len(colours)]
+        xy = route.polyline()
+        ax.plot(xy[:, 0], xy[:, 1], color=c, lw=0.6, ls="--", alpha=0.7, zorder=3)
+        tr = tracks_xy.get(route.boat)
+        if tr is not None and len(tr) > 1:
+            ax.plot(tr[:, 0], tr[:, 1], color=c, lw=1.2, zorder=4, label=f"{route.boat} sailed")
+            ax.plot(tr[0, 0], tr[0, 1], "o", color=c, ms=6, zorder=5)
+    ax.plot([], [], color="grey", lw=0.6, ls="--", label="planned")
+    ax.fill([], [], color="#d62728", alpha=0.55, label="not covered")
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_title(f"planned vs sailed: coverage by the sailed tracks {100 * cov:.2f} %")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+__all__ = [
+    "count_rows",
+    "coverage",
+    "fill_gaps",
+    "length_m",
+    "local_xy",
+    "plot_tracks",
+    "sonar_positions",
+    "swath",
+    "tracks_geojson",
+]
