@@ -12,7 +12,6 @@ import json
 import math
 import sys
 from collections.abc import Callable, Sequence
-from importlib.resources import files
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
@@ -170,18 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("-o", "--output", metavar="PLAN.geojson", required=True, help="plan to write (GeoJSON)")
     plan.add_argument("--png", metavar="PLAN.png", help="also draw the plan to this PNG")
 
-    demo = sub.add_parser(
-        "demo", help="plan the bundled lake (Estany de l'Illa) and draw it", allow_abbrev=False
-    )
-    demo.add_argument(
-        "-o",
-        "--output",
-        metavar="DIR",
-        default="demo-out",
-        help="folder for plan.geojson and plan.png (default demo-out)",
-    )
-    demo.add_argument("--quiet", action="store_true", help="no progress display and no summary")
+    from shore.demo import add_demo_command  # the whole mission on loopback: sitl, agents, shore
 
+    add_demo_command(sub)
     from shore.commands_fleet import add_fleet_commands  # fleet comms: keygen, assign, status, ...
 
     add_fleet_commands(sub)
@@ -365,34 +355,6 @@ def demo_start(area: Area, radius_m: float) -> tuple[float, float, float]:
     return float(lon[0]), float(lat[0]), 0.0
 
 
-def _cmd_demo(args: argparse.Namespace) -> None:
-    from common.area import make_area
-    from common.geo import polygon_from_geojson
-
-    lake = files("shore").joinpath("data", DEMO_LAKE)
-    area = make_area(polygon_from_geojson(json.loads(lake.read_text(encoding="utf-8")), DEMO_LAKE))
-    out_dir = Path(args.output)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    start = demo_start(area, DEMO_RADIUS_M)
-    if not args.quiet:
-        print(
-            f"Demo: Estany de l'Illa (Andorra), footprint {DEMO_FOOTPRINT_M:g} m, turn radius {DEMO_RADIUS_M:g} m, "
-            f"start {start[0]:.6f},{start[1]:.6f} heading {start[2]:g}° (compass)"
-        )
-    _run_plan(
-        area,
-        DEMO_FOOTPRINT_M,
-        DEMO_RADIUS_M,
-        2.0,
-        start,
-        0,
-        None,
-        out_dir / "plan.geojson",
-        out_dir / "plan.png",
-        args.quiet,
-    )
-
-
 def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or "(no message)"
 
@@ -409,10 +371,11 @@ def main(argv: list[str] | None = None) -> int:
             from shore.depthmap_cli import run_depthmap
 
             return run_depthmap(args)
-        if args.command == "plan":
-            _cmd_plan(args)
-        else:
-            _cmd_demo(args)
+        if args.command == "demo":
+            from shore.demo import run_demo_command
+
+            return run_demo_command(args)
+        _cmd_plan(args)
     except (FlotillaError, ValueError, OSError) as error:  # the package's errors and bad user paths
         print(f"shore: error: {type(error).__name__}: {_one_line(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
