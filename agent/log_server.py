@@ -77,7 +77,7 @@ def complete_length(stream: Any, size: int) -> int:
         chunk = stream.read(step)
         newline = chunk.rfind(b"\n")
         if newline >= 0:
-            return position + newline + 1
+            return int(position + newline + 1)
     return 0
 
 
@@ -166,7 +166,7 @@ class LogServer:
             if len(self._digests) > 4096:
                 self._digests.clear()
             self._digests[(name, inode, length)] = digest
-        return digest
+        return str(digest)
 
     def stat(self, name: str) -> LogFile:
         """The served view of one file (its complete part and that part's sha256)."""

@@ -93,7 +93,7 @@ def run_logs(args: argparse.Namespace) -> int:
             progress=not args.quiet,
         )
     finally:
-        session.close()
+        session.close()  # type: ignore[no-untyped-call]
     rate = stats.bytes_fetched / stats.seconds / 1e6 if stats.seconds > 0 else 0.0
     print(
         f"{len(stats.boats) - len(stats.missing) - len(stats.failed)}/{len(stats.boats)} boats: "
