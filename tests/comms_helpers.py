@@ -23,6 +23,8 @@ REPO = Path(__file__).resolve().parents[1]
 FLEET = "testfleet"
 # A 200 m x 200 m box near Barcelona, lon/lat; routes below stay inside it.
 BOX = [(2.0000, 41.0000), (2.0024, 41.0000), (2.0024, 41.0018), (2.0000, 41.0018)]
+# Where the routes of ``make_assignment`` start: the home of the SITL boats (tests/real_agent.py).
+START = (2.0002, 41.0002)
 
 
 def free_port() -> int:
@@ -62,9 +64,12 @@ def make_assignment(
     route: list[tuple[float, float]] | None = None,
     issued_at: float | None = None,
 ) -> bytes:
-    """Encoded valid ``Assignment`` JSON: one sweep pass inside ``BOX``."""
+    """Encoded valid ``Assignment`` JSON inside ``BOX``: a transit from ``START`` to two sweep passes
+    joined by a turn (``route`` replaces the four pass points). The real agent sails it in ~6 s at
+    SITL speed-up 30."""
     now = time.time() if issued_at is None else issued_at
-    route = route or [(2.0004, 41.0004), (2.0020, 41.0004), (2.0020, 41.0010), (2.0004, 41.0010)]
+    passes = route or [(2.0004, 41.0004), (2.0020, 41.0004), (2.0020, 41.0010), (2.0004, 41.0010)]
+    route = [START, *passes]
     a = am.Assignment(
         am.SCHEMA,
         fleet,
@@ -75,10 +80,15 @@ def make_assignment(
         10.0,
         radius,
         2.0,
-        am.StartPose(route[0][0], route[0][1], 90.0),
+        am.StartPose(route[0][0], route[0][1], 45.0),
         route,
-        [am.RouteSegment("swath", 0, 1, 0), am.RouteSegment("turn", 1, 2), am.RouteSegment("swath", 2, 3, 1)],
-        [am.AssignedPass(0, 0, "sweep", route[0:2]), am.AssignedPass(1, 1, "sweep", route[2:4])],
+        [
+            am.RouteSegment("transit", 0, 1),
+            am.RouteSegment("swath", 1, 2, 0),
+            am.RouteSegment("turn", 2, 3),
+            am.RouteSegment("swath", 3, 4, 1),
+        ],
+        [am.AssignedPass(0, 0, "sweep", route[1:3]), am.AssignedPass(1, 1, "sweep", route[3:5])],
         None,
     )
     return am.encode(a)
