@@ -72,7 +72,8 @@ def test_depth_sentences_match_the_bathymetry(make_sim) -> None:
             want = expected_depth(sim)
             if msg.sentence_type == "DBT":
                 assert float(msg.depth_meters) + 0.4 == pytest.approx(want, abs=0.06)
-                assert float(msg.depth_feet) == pytest.approx(float(msg.depth_meters) * 3.2808, abs=0.06)
+                # both fields are rounded to 0.1: feet may differ by 0.05 + 0.05 × 3.2808 from metres × 3.2808
+                assert float(msg.depth_feet) == pytest.approx(float(msg.depth_meters) * 3.2808, abs=0.22)
             else:
                 assert msg.sentence_type == "DPT"
                 assert float(msg.offset) == pytest.approx(0.4)
