@@ -7,6 +7,8 @@ One file (``/etc/flotilla/agent.toml`` by default, documented key by key in ``ag
     [sonar]     device, baud, transducer_offset_m, max_file_mb
     [telemetry] rate_hz, position_rate_hz
     [zenoh]     connect, mode, shore_public_key, geofence   (used by the shore-link issue)
+    [drift]     enabled, navigable, box_margin_m, horizon_s, plan_time_limit_s and the rules of
+                ``agent.drift.DriftConfig`` (same names and defaults)
 
 Required: ``boat_id``, ``fleet_id``, ``turning_radius_m``, ``footprint_m`` and ``mavlink.connection``;
 every other key falls back to the default shown in the dataclass. Unknown keys are rejected (a typo
@@ -93,6 +95,10 @@ def _optional(check: Check) -> Check:
         return converted, None if problem is None else f"{problem} (or absent)"
 
     return wrapped
+
+
+def _bool(value: Any) -> tuple[Any, str | None]:
+    return value, None if isinstance(value, bool) else "true or false"
 
 
 def _choice(*options: str) -> Check:
@@ -275,6 +281,55 @@ class ZenohConfig(_SelfChecking):
 
 
 @dataclass(frozen=True, kw_only=True)
+class DriftSettings(_SelfChecking):
+    """Drift detection and on-board replanning (the ``[drift]`` table).
+
+    The rule keys (``radius_margin`` .. ``replan_interval_s``) are those of ``agent.drift.DriftConfig``
+    with its defaults (justified there from SITL runs; ``tests/agent/test_config.py`` checks they agree).
+
+    Attributes
+    ----------
+    enabled
+        Watch for drift and replan, default true.
+    navigable
+        Absolute path of a GeoJSON polygon of the navigable water to replan in; default: the
+        assignment's geofence, else a box ``box_margin_m`` around the assigned route.
+    box_margin_m
+        Margin of that fallback box, metres, default 200.
+    horizon_s
+        The new route starts where the boat is predicted this many seconds (autopilot time) after the
+        drift verdict, so it is not behind its new start after planning and upload; default 3.
+    plan_time_limit_s
+        Cap on the tour search of a replan, seconds, default 2 (a Pi replans 200 passes in about that).
+    """
+
+    SECTION: ClassVar[str] = "drift."
+    enabled: bool = _key(_bool, True)
+    navigable: Path | None = _key(_optional(_path), None)  # noqa: RUF009 (_key returns a dataclasses.field)
+    box_margin_m: float = _key(_float(0.0, 100_000.0, low_open=True), 200.0)
+    horizon_s: float = _key(_float(0.0, 600.0), 3.0)
+    plan_time_limit_s: float = _key(_float(0.0, 600.0, low_open=True), 2.0)
+    radius_margin: float = _key(_float(0.0, 10.0, low_open=True), 0.4)
+    radius_turns: int = _key(_int(1, 100), 2)
+    radius_window: int = _key(_int(1, 100), 3)
+    xte_share: float = _key(_float(0.0, 10.0, low_open=True), 0.5)
+    xte_stretch_m: float = _key(_float(0.0, 10_000.0, low_open=True), 15.0)
+    xte_passes: int = _key(_int(1, 100), 2)
+    xte_window: int = _key(_int(1, 100), 3)
+    min_turns: int = _key(_int(0, 100), 2)
+    min_time_s: float = _key(_float(0.0, 86_400.0), 30.0)
+    safety_factor: float = _key(_float(1.0, 10.0), 1.2)
+    max_radius_m: float = _key(_float(0.0, 10_000.0, low_open=True), 30.0)
+    replan_interval_s: float = _key(_float(0.0, 86_400.0), 120.0)
+
+    def rules(self) -> Any:
+        """The ``agent.drift.DriftConfig`` of these settings (imported here: the config stays light)."""
+        from .drift import DriftConfig
+
+        return DriftConfig(**{f.name: getattr(self, f.name) for f in fields(DriftConfig)})
+
+
+@dataclass(frozen=True, kw_only=True)
 class AgentConfig(_SelfChecking):
     """The whole agent configuration (the top level of the TOML file).
 
@@ -298,6 +353,8 @@ class AgentConfig(_SelfChecking):
         The `TelemetryConfig` (``[telemetry]``, optional).
     zenoh
         The `ZenohConfig` (``[zenoh]``, optional).
+    drift
+        The `DriftSettings` (``[drift]``, optional).
     """
 
     boat_id: str = _key(_ident)
@@ -310,6 +367,7 @@ class AgentConfig(_SelfChecking):
     footprint_m: float = _key(_float(0.0, 10_000.0, low_open=True))
     telemetry: TelemetryConfig = field(default_factory=TelemetryConfig)
     zenoh: ZenohConfig = field(default_factory=ZenohConfig)
+    drift: DriftSettings = field(default_factory=DriftSettings)
 
     @classmethod
     def from_file(cls, path: str | Path) -> AgentConfig:
@@ -339,6 +397,7 @@ TABLES: dict[str, type[_SelfChecking]] = {
     "sonar": SonarConfig,
     "telemetry": TelemetryConfig,
     "zenoh": ZenohConfig,
+    "drift": DriftSettings,
 }
 
 

@@ -20,6 +20,14 @@ Chunks (capacity from the config, or learnt from MAV_MISSION_NO_SPACE by shrinki
 when MISSION_CURRENT is half-way through the chunk's waypoints, the next window - starting at the waypoint the boat
 is heading to - is uploaded in AUTO (ArduPilot allows that), and MAV_CMD_DO_SET_MISSION_CURRENT points
 the autopilot at the same waypoint in the new numbering, so the boat does not stop.
+
+Drift (``agent.drift_monitor``): every ATTITUDE and GLOBAL_POSITION_INT feeds the monitor; once per
+iteration ``tick`` may return a ``Replan`` - the derived assignment (same version, larger radius, the
+passes left from the predicted pose) replaces the plan, is saved with the replan count and the passes
+left, uploaded as a chunk in AUTO and made current at its first waypoint (no stop), then an event
+``replanned`` - or a ``Fault`` (radius beyond the maximum): events ``fault`` and ``aborted``, RTL. A
+replanned survey ends where it was replanned, so the agent switches to RTL when it finishes (the
+``finished`` event says ``rtl=True``).
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ from common.assignment import Assignment, decode, encode
 
 from . import mission_protocol as proto
 from . import state as durable
+from .drift_monitor import DriftMonitor, Fault, Replan
 from .exceptions import (
     AgentError,
     LinkError,
@@ -169,7 +178,9 @@ class Agent:
         self.uploads = 0
         self.upload_s: list[float] = []
         self.loop_errors = 0
-        self.state = durable.StateV1()
+        self.drift: DriftMonitor | None = None
+        self._rtl_pending = False
+        self.state = durable.StateV2()
         self._load_state()
 
     # ----------------------------------------------------------------- durable state
@@ -184,11 +195,12 @@ class Agent:
             )
             return
         if loaded is None or loaded.assignment is None:
-            self.state = loaded or durable.StateV1()
+            self.state = loaded or durable.StateV2()
             return
         self.state = loaded
         self.assignment = decode(loaded.assignment.encode())
         self.plan = build_plan(self.assignment, self.wp_radius_m)
+        self.drift = self._monitor(self.assignment)
         log.info(
             "resuming assignment v%d from state: %d/%d passes done",
             loaded.version, loaded.passes_done, len(self.plan.pass_order),
@@ -282,12 +294,13 @@ class Agent:
         """Return the current status."""
         with self._lock:
             pos = dict(self._pos)
-            total = len(self.plan.pass_order) if self.plan else 0
+            before = self.state.passes_before
+            total = before + len(self.plan.pass_order) if self.plan else 0
             cross = self._cross_track()
             sonar = self.sonar.counters() if self.sonar is not None else {}
             return Telemetry(
                 pos.get("lat"), pos.get("lon"), pos.get("hdg"), pos.get("speed"),
-                self.link.mode, self.link.armed, self.state.passes_done, total, cross,
+                self.link.mode, self.link.armed, before + self.state.passes_done, total, cross,
                 self.assignment.turning_radius_m if self.assignment else None, sonar, self.link.ok,
                 self.link.heartbeat_age_s if self.link.last_heartbeat is not None else None,
                 self.state.version, self.state.finished, self._fault,
@@ -313,7 +326,11 @@ class Agent:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             self.watchdog()  # the link is alive even while a long transfer keeps the loop busy
+        elif kind == "ATTITUDE" and self.drift is not None:
+            self.drift.on_attitude(msg)
         elif kind == "GLOBAL_POSITION_INT":
+            if self.drift is not None and self._tracking:
+                self.drift.on_position(msg)
             lat, lon = msg.lat / 1e7, msg.lon / 1e7
             with self._lock:
                 self._positions.append((time.monotonic(), lat, lon))
@@ -357,7 +374,11 @@ class Agent:
         if is_last_window(plan, m) and seq >= m.last_seq:
             self._passed(m.last_seq)
             self._save(finished=True)
-            self._event("finished", passes_done=self.state.passes_done, version=self.state.version)
+            self._rtl_pending = self.state.replans > 0  # a replanned route ends where it was replanned
+            self._event(
+                "finished", passes_done=self.state.passes_done, version=self.state.version,
+                rtl=self._rtl_pending,
+            )  # fmt: skip
 
     # ----------------------------------------------------------------- main loop
     def run(self, stop: threading.Event) -> None:
@@ -414,6 +435,7 @@ class Agent:
         t = self.config.telemetry
         for msg_id, hz in (
             (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, t.position_rate_hz),
+            (mavlink.MAVLINK_MSG_ID_ATTITUDE, t.position_rate_hz),
             (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, max(t.rate_hz, 1.0)),
             (mavlink.MAVLINK_MSG_ID_VFR_HUD, t.rate_hz),
             (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 1.0),
@@ -449,19 +471,73 @@ class Agent:
             self._synced = False
             return
         self._maybe_next_chunk()
+        self._drift_tick()
+        if self._rtl_pending:
+            self._rtl_pending = False
+            self.link.set_mode("RTL")  # the "finished" event said rtl=True
 
     def _adopt(self, assignment: Assignment) -> None:
         self.assignment = assignment
         self.plan = build_plan(assignment, self.wp_radius_m)
+        self.drift = self._monitor(assignment)
         self.mission = None
         self._fault = ""
         self._tracking = False
         self._save(
             assignment=encode(assignment).decode(), version=assignment.version, passes_done=0,
             turning_radius_m=assignment.turning_radius_m, mission_hash="", chunk_first=0, finished=False,
+            replans=0, remaining_passes=(), passes_before=0,
         )  # fmt: skip
         self._synced = False
         self._event("accepted", version=assignment.version, passes=len(self.plan.pass_order))
+
+    # ----------------------------------------------------------------- drift
+    def _monitor(self, assignment: Assignment) -> DriftMonitor | None:
+        settings = getattr(self.config, "drift", None)
+        if settings is None or not settings.enabled:
+            return None
+        return DriftMonitor(settings, assignment)
+
+    def _drift_tick(self) -> None:
+        d, plan = self.drift, self.plan
+        if d is None or plan is None or not self._tracking or self._held or self.state.finished:
+            return
+        decision = d.tick(list(plan.pass_order[: self.state.passes_done]))
+        if isinstance(decision, Fault):
+            self._fail(f"RadiusBeyondLimit: {decision.reason}")
+            self._held = True
+            self.link.set_mode("RTL")
+            self._event("aborted", reason=decision.reason, mode="RTL")
+        elif isinstance(decision, Replan):
+            self._replan_to(decision)
+
+    def _replan_to(self, decision: Replan) -> None:
+        """Sail the derived assignment from now on: save, upload in AUTO, point the autopilot at it."""
+        t0 = time.monotonic()
+        a = decision.assignment
+        plan = build_plan(a, self.wp_radius_m)
+        with self._lock:
+            self._tracking = False
+            self.assignment, self.plan = a, plan
+        self._save(
+            assignment=encode(a).decode(), passes_done=0, turning_radius_m=a.turning_radius_m,
+            finished=False, replans=self.state.replans + 1, remaining_passes=plan.pass_order,
+            passes_before=self.state.passes_before + self.state.passes_done,
+        )  # fmt: skip
+
+        def switch(new: Mission) -> None:
+            with self._lock:
+                self.mission = new
+            proto.set_current(self.link, FIRST_SEQ)
+            self._cur_seq = FIRST_SEQ
+            self._tracking = True
+
+        self._upload(window(plan, 0, self.capacity), switch)
+        self._set_speed()
+        self._event(
+            "replanned", version=a.version, replans=self.state.replans,
+            switch_s=round(time.monotonic() - t0, 3), **decision.event,
+        )  # fmt: skip
 
     def _run_command(self, name: str) -> None:
         mode = {"pause": "HOLD", "resume": "AUTO", "abort": "RTL"}[name]

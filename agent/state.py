@@ -1,12 +1,13 @@
 """Durable agent state: the running assignment and its progress, versioned and written atomically.
 
-``state.json`` in the state directory holds a ``StateV1``. Writes go to a temp file that is fsynced,
+``state.json`` in the state directory holds a ``StateV2`` (a ``StateV1`` plus the drift replans). Writes go to a temp file that is fsynced,
 ``os.replace``d over the old file, and the directory is fsynced, so a kill -9 or power cut leaves
 either the old or the new state, never half of one; a torn temp file is ignored (and removed) on load.
 
 Versions: each file carries ``schema``. Older files are migrated forward one step at a time through
 ``MIGRATIONS``; a file from a newer agent is refused with ``StateError`` (downgrading would lose data).
-Version 0 is the unversioned prototype format (``done`` instead of ``passes_done``, no hash).
+Version 0 is the unversioned prototype format (``done`` instead of ``passes_done``, no hash); version 2
+adds ``replans``, ``remaining_passes`` and ``passes_before`` (an on-board replan after drift).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from .exceptions import StateError
 
 log = logging.getLogger(__name__)
 
-SCHEMA = 1
+SCHEMA = 2
 FILE_NAME = "state.json"
 
 
@@ -50,7 +51,7 @@ class StateV1:
         The assignment was sailed to the end.
     """
 
-    schema: int = SCHEMA
+    schema: int = 1
     assignment: str | None = None
     version: int = -1
     passes_done: int = 0
@@ -58,6 +59,30 @@ class StateV1:
     mission_hash: str = ""
     chunk_first: int = 0
     finished: bool = False
+
+
+@dataclass(frozen=True)
+class StateV2(StateV1):
+    """``StateV1`` plus the on-board replans (``assignment`` is then the derived assignment: same
+    version, the new radius in ``turning_radius_m``, the route from the replan pose).
+
+    Attributes
+    ----------
+    replans
+        On-board replans of this version so far.
+    remaining_passes
+        Pass ids the last replan left to sail, in their new order (empty before any replan).
+    passes_before
+        Passes completed before the last replan (``passes_done`` counts from 0 again after it).
+    """
+
+    schema: int = SCHEMA
+    replans: int = 0
+    remaining_passes: tuple[int, ...] = ()
+    passes_before: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "remaining_passes", tuple(int(i) for i in self.remaining_passes))
 
 
 def _v0_to_v1(doc: dict[str, Any]) -> dict[str, Any]:
@@ -69,10 +94,14 @@ def _v0_to_v1(doc: dict[str, Any]) -> dict[str, Any]:
 
 
 # schema N -> function returning the schema N+1 document
-MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {0: _v0_to_v1}
+def _v1_to_v2(doc: dict[str, Any]) -> dict[str, Any]:
+    return {**doc, "schema": 2, "replans": 0, "remaining_passes": [], "passes_before": 0}
 
 
-def migrate(doc: dict[str, Any]) -> StateV1:
+MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {0: _v0_to_v1, 1: _v1_to_v2}
+
+
+def migrate(doc: dict[str, Any]) -> StateV2:
     """Return the current state from a decoded document of any known schema.
 
     Raises
@@ -93,17 +122,17 @@ def migrate(doc: dict[str, Any]) -> StateV1:
             raise StateError(f"No migration from state schema {schema}.")
         doc = MIGRATIONS[schema](doc)
         schema = doc["schema"]
-    known = {f.name for f in fields(StateV1)}
+    known = {f.name for f in fields(StateV2)}
     unknown = set(doc) - known
     if unknown:
         raise StateError(f"Unknown state fields {sorted(unknown)}.")
     try:
-        return StateV1(**doc)
+        return StateV2(**doc)
     except TypeError as error:
         raise StateError(f"Bad state fields: {error}") from error
 
 
-def load(state_dir: Path) -> StateV1 | None:
+def load(state_dir: Path) -> StateV2 | None:
     """Return the saved state, or None when there is none; a leftover temp file is removed.
 
     Raises
@@ -129,7 +158,7 @@ def load(state_dir: Path) -> StateV1 | None:
     return migrate(doc)
 
 
-def save(state_dir: Path, state: StateV1) -> None:
+def save(state_dir: Path, state: StateV2) -> None:
     """Write ``state`` atomically: temp file, fsync, ``os.replace``, fsync of the directory."""
     directory = Path(state_dir)
     directory.mkdir(parents=True, exist_ok=True)

@@ -157,3 +157,18 @@ def test_check_config_cli_exit_codes(tmp_path: Path) -> None:
     assert run.stderr.startswith("ConfigError: ") and len(run.stderr.strip().splitlines()) == 1
     usage = run_cli("frobnicate")
     assert usage.returncode == 2 and len(usage.stderr.strip().splitlines()) == 1
+
+
+def test_drift_table_defaults_match_drift_config() -> None:
+    """Without a [drift] table the agent uses ``DriftConfig()``'s rules; keys override, typos are refused."""
+    from agent.config import AgentConfig, ConfigError, DriftSettings
+    from agent.drift import DriftConfig
+
+    base = {"boat_id": "b", "fleet_id": "f", "turning_radius_m": 5.0, "footprint_m": 10.0}
+    base["mavlink"] = {"connection": "udpout:127.0.0.1:14550"}
+    assert AgentConfig.from_dict(base).drift == DriftSettings()
+    assert DriftSettings().rules() == DriftConfig()
+    cfg = AgentConfig.from_dict({**base, "drift": {"max_radius_m": 12.0, "enabled": False}})
+    assert cfg.drift.rules().max_radius_m == 12.0 and not cfg.drift.enabled
+    with pytest.raises(ConfigError, match="margin"):
+        AgentConfig.from_dict({**base, "drift": {"margin": 0.5}})

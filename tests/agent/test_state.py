@@ -13,7 +13,7 @@ from agent.exceptions import StateError
 
 def test_round_trip_and_no_temp_left(tmp_path) -> None:
     """A saved state loads back equal, and no temp file is left behind."""
-    s = state.StateV1(
+    s = state.StateV2(
         assignment="{}", version=3, passes_done=2, turning_radius_m=5.0, mission_hash="ab", chunk_first=7
     )
     state.save(tmp_path, s)
@@ -29,7 +29,7 @@ def test_missing_state_is_none(tmp_path) -> None:
 def test_torn_temp_file_is_ignored(tmp_path) -> None:
     """A half-written temp file (a kill -9 during ``save``) is ignored and removed; the last complete
     state is what loads."""
-    good = state.StateV1(version=1, passes_done=4)
+    good = state.StateV2(version=1, passes_done=4)
     state.save(tmp_path, good)
     (tmp_path / "state.json.tmp").write_bytes(b'{"schema": 1, "passes_do')
     assert state.load(tmp_path) == good
@@ -38,14 +38,14 @@ def test_torn_temp_file_is_ignored(tmp_path) -> None:
 
 def test_replace_is_atomic_under_kill(tmp_path, monkeypatch) -> None:
     """If the process dies between writing the temp file and the rename, the old state survives."""
-    state.save(tmp_path, state.StateV1(version=1))
+    state.save(tmp_path, state.StateV2(version=1))
 
     def die(*args):
         raise KeyboardInterrupt("killed")
 
     monkeypatch.setattr(state.os, "replace", die)
     with pytest.raises(KeyboardInterrupt):
-        state.save(tmp_path, state.StateV1(version=2))
+        state.save(tmp_path, state.StateV2(version=2))
     monkeypatch.undo()
     assert state.load(tmp_path).version == 1
 
@@ -54,13 +54,13 @@ def test_migrate_v0(tmp_path) -> None:
     """An unversioned prototype file (``done`` instead of ``passes_done``) migrates to V1."""
     (tmp_path / "state.json").write_text(json.dumps({"version": 2, "done": 3, "assignment": None}))
     s = state.load(tmp_path)
-    assert (s.schema, s.version, s.passes_done, s.mission_hash) == (1, 2, 3, "")
+    assert (s.schema, s.version, s.passes_done, s.mission_hash) == (2, 2, 3, "")
 
 
 def test_newer_schema_is_refused(tmp_path) -> None:
     """A file from a newer agent is refused, naming both versions."""
-    (tmp_path / "state.json").write_text(json.dumps({"schema": 2, "version": 1}))
-    with pytest.raises(StateError, match="schema 2, newer than this agent understands \\(1\\)"):
+    (tmp_path / "state.json").write_text(json.dumps({"schema": 3, "version": 1}))
+    with pytest.raises(StateError, match="schema 3, newer than this agent understands \\(2\\)"):
         state.load(tmp_path)
 
 
@@ -70,3 +70,13 @@ def test_bad_files_raise_state_error(tmp_path, text: str) -> None:
     (tmp_path / "state.json").write_text(text)
     with pytest.raises(StateError):
         state.load(tmp_path)
+
+
+def test_v1_file_migrates_to_v2(tmp_path) -> None:
+    """A schema-1 file (before on-board replans) loads as StateV2 with no replan and no remaining passes."""
+    (tmp_path / "state.json").write_text(json.dumps({"schema": 1, "version": 3, "passes_done": 2}))
+    s = state.load(tmp_path)
+    assert s is not None
+    assert (s.schema, s.version, s.passes_done, s.replans, s.remaining_passes) == (2, 3, 2, 0, ())
+    state.save(tmp_path, state.StateV2(version=3, replans=1, remaining_passes=(4, 2)))
+    assert state.load(tmp_path).remaining_passes == (4, 2)  # type: ignore[union-attr]

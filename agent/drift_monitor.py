@@ -1,0 +1,199 @@
+"""The agent's drift recovery glue: Kalman state → tracker → detector → replanner, per assignment.
+
+The ``Agent`` feeds every ATTITUDE and GLOBAL_POSITION_INT to ``on_attitude``/``on_position`` and calls
+``tick()`` from its main loop; ``tick`` checks the detector at most once per second of autopilot time
+and, on drift, replans the passes left (not yet sailed, or sailed with a gap) from the pose the
+estimator predicts ``horizon_s`` ahead, with ``new radius = max(old, estimate x safety_factor)``, and
+returns a ``Replan`` holding the derived assignment to upload (same version, new radius, new route
+from the replan pose, the passes left in their new order). A radius beyond ``max_radius_m`` returns a
+``Fault`` instead (the agent raises a fault event and returns home). No network is involved: it works
+with the shore unreachable.
+
+Navigable water for replanning, first found of: the ``[drift] navigable`` GeoJSON file, the
+assignment's geofence, or a box ``box_margin_m`` (default 200 m) around the assignment's route.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from shapely.geometry import MultiPolygon, Polygon, box, shape
+
+from common.assignment import SCHEMA, AssignedPass, Assignment, RouteSegment, StartPose
+from common.frame import LocalFrame
+from common.plan import PlanParams
+from common.route import Route
+from common.types import Boat, Pass, Pose, heading_to_compass
+
+from .drift import DriftDetector, RadiusBeyondLimit, ReplanFailed, ReplanRefused
+from .estimator import Estimator, sample_from_mavlink
+from .replan import Replanner, area_from_navigable, passes_from_assignment
+from .tracking import PassReport, Tracker, TrackingConfig, legs_from_assignment
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Replan:
+    """Sail ``assignment`` now (the remaining passes from the replan pose); ``event`` is the payload."""
+
+    assignment: Assignment
+    event: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """The drift cannot be recovered safely (radius beyond the maximum): raise a fault, return home."""
+
+    reason: str
+
+
+def navigable_lonlat(settings: Any, assignment: Assignment) -> tuple[Polygon | MultiPolygon, str]:
+    """Return the navigable water (lon/lat) for replanning and where it came from (see module docstring)."""
+    if settings.navigable is not None:
+        doc = json.loads(Path(settings.navigable).read_text(encoding="utf-8"))
+        feats = doc.get("features") if doc.get("type") == "FeatureCollection" else None
+        geom = shape(feats[0]["geometry"] if feats else doc.get("geometry", doc))
+        return geom, f"file {settings.navigable}"
+    if assignment.geofence:
+        rings = assignment.geofence
+        return Polygon(rings[0], rings[1:]), "geofence"
+    frame = LocalFrame(assignment.start.lon, assignment.start.lat)
+    ll = np.asarray(assignment.route, dtype=float)
+    x, y = frame.to_local_xy(ll[:, 0], ll[:, 1])
+    m = settings.box_margin_m
+    local = box(float(x.min()) - m, float(y.min()) - m, float(x.max()) + m, float(y.max()) + m)
+    return frame.to_lonlat(local), f"box of {m:.0f} m around the route"
+
+
+def assignment_from_route(
+    old: Assignment, route: Route, passes: dict[int, Pass], frame: LocalFrame, radius_m: float
+) -> Assignment:
+    """The assignment that sails ``route`` (from the replan pose) with ``old``'s identity and limits."""
+
+    def lonlat(points: np.ndarray) -> list[tuple[float, float]]:
+        lon, lat = frame.to_lonlat_xy(points[:, 0], points[:, 1])
+        return [(float(a), float(b)) for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
+
+    pts: list[np.ndarray] = []
+    segments: list[RouteSegment] = []
+    for seg in route.segments:
+        p = seg.points
+        if pts and len(p) and np.allclose(pts[-1], p[0], atol=1e-6):
+            first, p = len(pts) - 1, p[1:]
+        else:
+            first = len(pts)
+        pts.extend(p)
+        segments.append(RouteSegment(seg.kind.value, first, len(pts) - 1, seg.pass_id))
+    assigned = [
+        AssignedPass(
+            pid, k, passes[pid].kind.value, lonlat(passes[pid].points[::-1] if rev else passes[pid].points)
+        )
+        for k, (pid, rev) in enumerate(route.visits)
+    ]
+    slon, slat = frame.to_lonlat_xy(np.array([route.start.x]), np.array([route.start.y]))
+    start = StartPose(float(slon[0]), float(slat[0]), heading_to_compass(route.start.heading) % 360.0)
+    return Assignment(
+        SCHEMA, old.fleet, old.boat, old.version, old.issued_at, old.expires_at, old.footprint_m,
+        radius_m, old.speed_mps, start, lonlat(np.asarray(pts)), segments, assigned, old.geofence,
+    )  # fmt: skip
+
+
+class DriftMonitor:
+    """Watches one assignment for drift and replans it (see the module docstring).
+
+    Parameters
+    ----------
+    settings
+        The agent's ``[drift]`` table (``agent.config.DriftSettings``).
+    assignment
+        The assignment being sailed (possibly one derived by an earlier replan).
+    """
+
+    def __init__(self, settings: Any, assignment: Assignment) -> None:
+        self.settings = settings
+        self.rules = settings.rules()
+        self.assignment = assignment
+        self.frame = LocalFrame(assignment.start.lon, assignment.start.lat)
+        nav, self.navigable_source = navigable_lonlat(settings, assignment)
+        area = area_from_navigable(nav, self.frame)
+        passes = passes_from_assignment(assignment, self.frame)
+        self.passes = {p.id: p for p in passes}
+        boat = Boat(assignment.footprint_m, assignment.turning_radius_m, assignment.speed_mps)
+        params = PlanParams(seed=0, time_limit_s=settings.plan_time_limit_s)
+        self.replanner = Replanner(self.rules, area, passes, boat, params)
+        self.estimator = Estimator()
+        self.tracker = self._tracker(assignment)
+        self.detector: DriftDetector | None = None
+        self.sailed: set[int] = set()
+        self.old_reports: list[PassReport] = []
+        self.attitude: Any = None
+        self.t_last_check = -1e18
+        self.t_retry = -1e18
+        self.verdicts = 0
+        log.info("drift monitor on v%d: navigable water from %s", assignment.version, self.navigable_source)
+
+    def _tracker(self, assignment: Assignment) -> Tracker:
+        legs = legs_from_assignment(assignment, self.frame)
+        return Tracker(legs, TrackingConfig(assignment.footprint_m, assignment.turning_radius_m))
+
+    # ------------------------------------------------------------- inputs (link thread)
+    def on_attitude(self, msg: Any) -> None:
+        self.attitude = msg
+
+    def on_position(self, msg: Any) -> None:
+        """Fuse one GLOBAL_POSITION_INT (with the latest ATTITUDE) and advance the tracker."""
+        if self.attitude is None:
+            return
+        st = self.estimator.update_sample(sample_from_mavlink(msg, self.attitude, self.frame))
+        if self.detector is None:
+            self.detector = DriftDetector(
+                self.rules, self.assignment.turning_radius_m, self.assignment.footprint_m, st.t
+            )
+        self.tracker.add(st)
+
+    # ------------------------------------------------------------- decision (main loop)
+    def tick(self, done_pass_ids: list[int]) -> Replan | Fault | None:
+        """Check for drift (at most once per second of autopilot time); replan when it is declared."""
+        if self.detector is None or self.estimator.t is None:
+            return None
+        t = self.estimator.t
+        if t - self.t_last_check < 1.0 or t < self.t_retry:
+            return None
+        self.t_last_check = t
+        verdict = self.detector.check(self.tracker.turn_reports(), self.tracker.pass_reports(), t)
+        if not verdict.drift:
+            return None
+        self.verdicts += 1
+        sailed = self.sailed | set(self.tracker.sailed_pass_ids()) | set(done_pass_ids)
+        reports = self.old_reports + self.tracker.pass_reports()
+        pose = Pose(*self.estimator.predict_pose(self.settings.horizon_s))
+        try:
+            result = self.replanner.replan(t, pose, verdict.estimate_radius_m or 0.0, sailed, reports)
+        except ReplanRefused as error:
+            log.info("drift (%s) but no replan: %s", verdict.reason, error)
+            self.t_retry = (self.replanner.last_t or t) + self.rules.replan_interval_s
+            return None
+        except RadiusBeyondLimit as error:
+            return Fault(str(error))
+        except ReplanFailed as error:
+            log.error("drift (%s) but the replan failed: %s; keeping the route", verdict.reason, error)
+            self.t_retry = t + self.rules.replan_interval_s
+            return None
+        new = assignment_from_route(
+            self.assignment, result.route, self.passes, self.frame, result.new_radius_m
+        )
+        left = set(result.pass_ids)
+        self.sailed = sailed - left
+        self.old_reports = [r for r in reports if r.pass_id not in left]
+        self.assignment = new
+        self.tracker = self._tracker(new)
+        self.detector.rebase(result.new_radius_m, t)
+        event = {k: v for k, v in result.event.items() if k != "event"}
+        event.update(reason=verdict.reason, turns_measured=verdict.turns_measured, t_boot_s=round(t, 1))
+        return Replan(new, event)
