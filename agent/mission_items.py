@@ -181,13 +181,18 @@ def build_plan(
     xy = _local(lat0, lon0, route[:, 1], route[:, 0])
     kept: dict[int, tuple[int, bool]] = {}  # route index -> (pass id, is end), -1 off a pass
     leg_of: dict[int, int] = {}  # route index -> pass whose swath leads to it
+    shared_start: dict[int, int] = {}  # route index -> pass starting at another pass's end
     for seg in assignment.segments:
         idx = list(range(seg.first, seg.last + 1))
         if seg.kind == "swath" and seg.pass_id >= 0:
             sub = [idx[i] for i in douglas_peucker(xy[idx], tol)]
             for i in sub:
                 kept.setdefault(i, (-1, False))
-            kept[idx[0]] = (seg.pass_id, False)
+            prev = kept.get(idx[0])
+            if prev is not None and prev[1] and prev[0] != seg.pass_id:
+                shared_start[idx[0]] = seg.pass_id  # starts where the previous pass ends (no turn)
+            else:
+                kept[idx[0]] = (seg.pass_id, False)
             kept[idx[-1]] = (seg.pass_id, True)
             leg_of.update(dict.fromkeys(idx[1:], seg.pass_id))
         else:
@@ -202,6 +207,9 @@ def build_plan(
         if pid >= 0:
             (ends if is_end else starts)[pid] = len(waypoints)
         waypoints.append(Waypoint(float(route[i, 1]), float(route[i, 0]), pid, is_end, leg_of.get(i, -1)))
+        if i in shared_start:  # a second waypoint on the same point: the next pass's start
+            starts[shared_start[i]] = len(waypoints)
+            waypoints.append(Waypoint(float(route[i, 1]), float(route[i, 0]), shared_start[i], False, -1))
     order = tuple(p.id for p in assignment.ordered_passes())
     missing = [pid for pid in order if pid not in starts or pid not in ends]
     if missing:

@@ -147,3 +147,27 @@ def test_on_pass_marks_the_swath_legs(assignment) -> None:
         assert plan.waypoints[plan.pass_end[pid]].on_pass == pid
         assert plan.waypoints[plan.pass_start[pid]].on_pass == -1
     assert sum(w.on_pass >= 0 for w in plan.waypoints) == len(plan.pass_order)
+
+
+def test_pass_starting_where_the_previous_ends() -> None:
+    """Two headland passes joined with no turn share a route point: both keep their end and start
+    (a second waypoint on that point), so the plan builds and the order is kept."""
+    import time
+
+    from common import assignment as am
+
+    now = time.time()
+    route = [(10.0, 59.0), (10.0005, 59.0), (10.001, 59.0), (10.002, 59.0005), (10.003, 59.0005)]
+    a = am.Assignment(
+        am.SCHEMA, "f1", "boat1", 1, now, now + 600, 10.0, 5.0, 2.0, am.StartPose(10.0, 59.0, 90.0), route,
+        [am.RouteSegment("transit", 0, 1), am.RouteSegment("swath", 1, 2, 0), am.RouteSegment("swath", 2, 4, 1)],
+        [am.AssignedPass(0, 0, "headland", route[1:3]), am.AssignedPass(1, 1, "headland", route[2:5])],
+        None,
+    )  # fmt: skip
+    plan = build_plan(a)
+    assert plan.pass_order == (0, 1)
+    e0, s1 = plan.pass_end[0], plan.pass_start[1]
+    assert s1 == e0 + 1 and plan.pass_end[1] > s1
+    w0, w1 = plan.waypoints[e0], plan.waypoints[s1]
+    assert (w0.lat, w0.lon) == (w1.lat, w1.lon)
+    assert plan.waypoints[s1].pass_id == 1 and not plan.waypoints[s1].pass_end
