@@ -323,13 +323,10 @@ def test_quiet_prints_nothing(box_files: tuple[Path, Path], tmp_path: Path) -> N
     assert _features(json.loads(out.read_text()), "route")
 
 
-@planner_ready
-@pytest.mark.slow
-def test_demo_writes_plan_and_png(tmp_path: Path) -> None:
-    """`shore demo -o DIR` plans the bundled lake and writes DIR/plan.geojson and DIR/plan.png."""
-    result = shore("demo", "-o", str(tmp_path / "demo-out"))
-    assert result.returncode == 0, result.stderr
-    assert "Estany" in result.stdout and "coverage estimate" in result.stdout
-    doc = json.loads((tmp_path / "demo-out" / "plan.geojson").read_text())
-    assert len(_features(doc, "route")) == 1
-    assert (tmp_path / "demo-out" / "plan.png").stat().st_size > 10_000
+def test_demo_bad_fault_is_one_line_exit_2(tmp_path: Path) -> None:
+    """`shore demo --fault` with a spec outside the grammar: one line on stderr, exit 2, nothing started.
+    (The whole demo is tested end to end in tests/e2e/test_scenarios.py.)"""
+    result = shore("demo", "--fault", "boat9:reboot", "-o", str(tmp_path / "demo-out"))
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "FaultSpecError" in result.stderr and "boat1..boat3" in result.stderr
+    assert not (tmp_path / "demo-out").exists()
