@@ -1,7 +1,8 @@
 """Shared helpers of the comms tests: free loopback ports, keys, assignments, a boat agent double.
 
-``FakeAgent`` implements ``agent.comms.AgentLike``; it stands in for ``agent.runner.Agent`` until the
-vehicle-side agent core lands (a test double of a collaborator, not of the code under test).
+The comms tests run the real agent (tests/real_agent.py). ``FakeAgent`` (an ``agent.comms.AgentLike``)
+and ``start_boat_process`` (tests/agent/comms_boat.py) are no longer used by them; they stay only for
+tests/agent/log_boat.py (the log server tests) and bench/bench_comms.py, which are not comms tests.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import pytest
 import zenoh
 
@@ -22,13 +23,12 @@ from shore.plan_file import read_plan, segments
 from tests.comms_helpers import (
     FLEET,
     REPO,
-    FakeAgent,
     free_port,
     make_keys,
-    start_boat_process,
     stop,
     wait_for,
 )
+from tests.real_agent import Sitl, agent_log, progressed, sailing, start_agent, write_agent_toml
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -98,21 +98,39 @@ def _shore(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_shore_assign_fleet_3_all_acked(tmp_path: Path) -> None:
-    """`shore assign --fleet 3` (a real process running the router) gives three boat processes their
-    signed assignments; every boat acks, the command prints a line per boat and exits 0; a second
-    shore process (`status --json`) then shows the three boats and their acks."""
+@pytest.fixture(scope="module")
+def sitl() -> Any:
+    """One SITL process: boats 1-3 for the fleet of three, 4 for the radius rejection, 5 for mTLS."""
+    sim = Sitl(5)
+    try:
+        yield sim
+    finally:
+        sim.close()
+
+
+def _agents(sitl: Sitl, d: Path, port: int, pub: Path, slots: dict[str, int], **kw: Any) -> list[Any]:
+    """Real agent processes (``agent.cli run``), boat name -> SITL boat, connecting to the shore port."""
+    out = []
+    for boat, slot in slots.items():
+        cfg = write_agent_toml(d / boat, boat, sitl.device(slot), [f"tcp/127.0.0.1:{port}"], pub, **kw)
+        out.append((cfg, start_agent(cfg)))
+    return out
+
+
+def test_shore_assign_fleet_3_all_acked(sitl: Sitl, tmp_path: Path) -> None:
+    """`shore assign --fleet 3` (a real process running the router) gives three real agent processes
+    their signed assignments; every boat acks, the command prints a line per boat and exits 0; a
+    second shore process (`status --json`) then shows the three boats alive, their acks, and each
+    boat sailing its assignment (AUTO and armed, or all passes done); a shore session afterwards sees
+    each boat's passes done go up to all done."""
     _, pub = make_keys(tmp_path)
     port = free_port()
     cfg = _fleet_file(tmp_path, port)
     plan = _plan_geojson(tmp_path / "plan.geojson", 3)
-    boats = [
-        start_boat_process(f"boat{i}", f"tcp/127.0.0.1:{port}", pub, tmp_path / f"b{i}", lease_ms=2000)
-        for i in (1, 2, 3)
-    ]
+    boats = _agents(sitl, tmp_path, port, pub, {f"boat{i}": i for i in (1, 2, 3)})
     try:
-        r = _shore("assign", "--fleet", "3", "--config", str(cfg), "--plan", str(plan), "--timeout", "20")
-        assert r.returncode == 0, r.stdout + r.stderr
+        r = _shore("assign", "--fleet", "3", "--config", str(cfg), "--plan", str(plan), "--timeout", "30")
+        assert r.returncode == 0, r.stdout + r.stderr + "".join(agent_log(c) for c, _ in boats)
         for i in (1, 2, 3):
             assert f"boat{i}: accepted" in r.stdout
         assert "3/3 boats accepted" in r.stdout
@@ -121,28 +139,49 @@ def test_shore_assign_fleet_3_all_acked(tmp_path: Path) -> None:
         doc = json.loads(s.stdout)
         by = {b["boat"]: b for b in doc["boats"]}
         assert set(by) == {"boat1", "boat2", "boat3"}
+        versions = {}
         for b in by.values():
-            assert b["alive"] and b["ack"]["accepted"] and b["telemetry"]["mode"] == "auto"
+            assert b["alive"] and b["ack"]["accepted"], b
+            tm = msgspec.convert(b["telemetry"], proto.Telemetry)
+            assert tm.assignment_version == b["ack"]["version"] and sailing(tm, tm.assignment_version), tm
+            versions[b["boat"]] = tm.assignment_version
+        with ShoreComms(FLEET, private_key=None, listen=[f"tcp/127.0.0.1:{port}"]) as shore:
+            for boat, v in versions.items():
+                assert wait_for(lambda: progressed((b := shore.boats.get(boat)) and b.telemetry, v), 30.0), (
+                    boat
+                )
+            assert wait_for(
+                lambda: all(
+                    (t := shore.boats[b].telemetry) is not None and t.passes_done == t.passes_total == 2
+                    for b in versions
+                ),
+                30.0,
+            ), {b: shore.boats[b].telemetry for b in versions}
     finally:
-        codes = [(stop(p), p.stderr.read() if p.stderr else "") for p in boats]
-        assert all(c == 0 for c, _ in codes), [e[-2000:] for c, e in codes if c]
+        codes = [(stop(p), agent_log(c)) for c, p in boats]
+        assert all(c == 0 for c, _ in codes), [e for c, e in codes if c]
 
 
-def test_shore_assign_reports_rejection_and_timeout(tmp_path: Path) -> None:
-    """A boat whose own turning radius is larger than the plan's rejects it: exit 1 with the reason;
-    with no boat there, the command times out: exit 3."""
+def test_shore_assign_reports_rejection_and_timeout(sitl: Sitl, tmp_path: Path) -> None:
+    """A real agent whose own turning radius (agent.toml, 9 m) is larger than the plan's rejects it: exit 1
+    with the reason, and the agent runs on (telemetry flowing, no assignment taken); with no boat there,
+    the command times out: exit 3."""
     _, pub = make_keys(tmp_path)
     port = free_port()
     cfg = _fleet_file(tmp_path, port)
     plan = _plan_geojson(tmp_path / "plan.geojson", 2)
-    boat = start_boat_process("boat1", f"tcp/127.0.0.1:{port}", pub, tmp_path / "b1", min_radius=9.0)
+    [(acfg, boat)] = _agents(sitl, tmp_path, port, pub, {"boat1": 4}, turning_radius_m=9.0)
     try:
-        r = _shore("assign", "--fleet", "1", "--config", str(cfg), "--plan", str(plan), "--timeout", "15")
-        assert r.returncode == 1, r.stdout + r.stderr
+        r = _shore("assign", "--fleet", "1", "--config", str(cfg), "--plan", str(plan), "--timeout", "30")
+        assert r.returncode == 1, r.stdout + r.stderr + agent_log(acfg)
         assert "boat1 rejected" in r.stdout and "turning radius" in r.stdout
         assert "boat1: REJECTED" in r.stdout
+        s = _shore("status", "--json", "--config", str(cfg), "--wait", "2.5")
+        [b] = json.loads(s.stdout)["boats"]
+        assert b["alive"] and b["telemetry"] is not None and b["telemetry"]["assignment_version"] == -1, b
+        assert b["ack"] is None, b  # only an accepted ack is kept and re-sent to a new shore
     finally:
-        stop(boat)
+        assert stop(boat) == 0, agent_log(acfg)
     r = _shore("assign", "--fleet", "2", "--config", str(cfg), "--plan", str(plan), "--timeout", "3")
     assert r.returncode == 3, r.stdout + r.stderr
     assert "boat2: no ack within 3 s" in r.stdout and "0/2 boats accepted" in r.stdout
@@ -211,9 +250,15 @@ def test_acl_boat1_cannot_publish_as_boat2(tmp_path: Path) -> None:
             s.close()
 
 
-def test_boat_comms_over_mtls(tmp_path: Path) -> None:
-    """BoatComms with its fleet certificate joins a mutual-TLS shore and receives its assignment."""
+def test_boat_comms_over_mtls(sitl: Sitl, tmp_path: Path) -> None:
+    """BoatComms with its fleet certificate, around the real agent (agent.mission.Agent on SITL boat 5),
+    joins a mutual-TLS shore, receives its assignment, acks it and sails it. (In-process: the agent's
+    [zenoh] config has no TLS settings, so the agent process cannot join an mTLS shore.)"""
+    import threading
+
     from agent.comms import BoatComms, CommsConfig
+    from agent.config import AgentConfig
+    from agent.mission import Agent
     from tests.comms_helpers import make_assignment
 
     f = tmp_path / "fleet"
@@ -221,27 +266,33 @@ def test_boat_comms_over_mtls(tmp_path: Path) -> None:
     key, pub = make_keys(tmp_path)
     port = free_port()
     tls_s = TlsOptions(str(f / "ca.pem"), str(f / "shore.pem"), str(f / "shore.key"))
+    acfg = AgentConfig.from_file(
+        write_agent_toml(tmp_path / "b", "boat1", sitl.device(5), [f"tls/127.0.0.1:{port}"], pub)
+    )
+    agent = Agent(acfg)
+    stop_ev = threading.Event()
+    runner = threading.Thread(target=agent.run, args=(stop_ev,), daemon=True)
     with ShoreComms(
         FLEET, private_key=key, listen=[f"tls/127.0.0.1:{port}"], tls=tls_s, acl=boat_acl(FLEET, ["boat1"])
     ) as shore:
-        agent = FakeAgent()
         comms = BoatComms(
-            CommsConfig(
-                fleet=FLEET,
-                boat="boat1",
-                shore_public_key=str(pub),
-                state_dir=str(tmp_path / "b"),
-                connect=[f"tls/127.0.0.1:{port}"],
-                tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key")),
+            CommsConfig.from_agent_config(
+                acfg, tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key"))
             ),
             agent,
         )
         comms.start()
+        runner.start()
         try:
-            [res] = shore.assign({"boat1": (4, make_assignment("boat1", 4))}, timeout_s=10)
+            [res] = shore.assign({"boat1": (4, make_assignment("boat1", 4))}, timeout_s=15)
             assert res.accepted, res
+            assert wait_for(lambda: sailing(shore.boats["boat1"].telemetry, 4), 10.0), shore.boats["boat1"]
+            assert wait_for(lambda: progressed(shore.boats["boat1"].telemetry, 4), 20.0), shore.boats["boat1"]
         finally:
+            stop_ev.set()
+            runner.join(10)
             comms.close()
+            agent.link.close()
 
 
 def test_export_qgc_plan_matches_documented_format(tmp_path: Path) -> None:
