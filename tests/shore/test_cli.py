@@ -328,5 +328,9 @@ def test_demo_bad_fault_is_one_line_exit_2(tmp_path: Path) -> None:
     (The whole demo is tested end to end in tests/e2e/test_scenarios.py.)"""
     result = shore("demo", "--fault", "boat9:reboot", "-o", str(tmp_path / "demo-out"))
     assert result.returncode == 2
-    assert result.stderr.count("\n") == 1 and "FaultSpecError" in result.stderr and "boat1..boat3" in result.stderr
+    assert (
+        result.stderr.count("\n") == 1
+        and "FaultSpecError" in result.stderr
+        and "boat1..boat3" in result.stderr
+    )
     assert not (tmp_path / "demo-out").exists()
