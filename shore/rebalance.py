@@ -1,0 +1,327 @@
+"""``shore rebalance``: re-split the fleet's remaining passes after a boat replanned with a larger radius.
+
+From what the boats report (telemetry: pose, passes done/total, turning radius in use; the last
+``replanned`` event: the passes it left, in order) and the assignments the shore signed, each boat's
+remaining passes are known. A boat that had to enlarge its radius sails them slower (longer turns),
+so the fleet's makespan rises. ``rebalance`` runs the MinMax *relocate* move of ``common.minmax``
+(a pass of the longest route goes to the boat where it lowers the longest route most) with every
+route priced at its true length: each boat's passes toured from its current pose with its *own*
+``Boat`` (its radius, its speed) by the shore planner's stages (``tour_water.solve_in_water`` +
+``assemble.build_route``, the same call as the boat's on-board replanner). It stops when no move lowers
+the longest route or at the time limit. The new routes become assignments version + 1, signed and
+published; ``--auto`` does that on every new ``replanned`` event.
+
+Navigable water: ``--navigable`` GeoJSON, else the assignments' geofence, else a box of 200 m
+around all remaining passes and boats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from common import assignment as am
+from common.frame import LocalFrame
+from common.plan import PlanParams
+from common.route import Route
+from common.types import Area, Boat, Pass, Pose, compass_to_heading
+
+log = logging.getLogger(__name__)
+BOX_MARGIN_M = 200.0
+
+
+@dataclass(frozen=True)
+class BoatLeft:
+    """One boat's remaining work: pose (local frame), radius and speed, pass ids left in order."""
+
+    boat: str
+    pose: Pose
+    radius_m: float
+    speed_mps: float
+    passes: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Rebalanced:
+    """Routes per boat after the rebalance, and each boat's remaining route length before and after."""
+
+    routes: dict[str, Route | None]
+    before_m: dict[str, float]
+    after_m: dict[str, float]
+    moves: int
+    runtime_s: float
+    passes: dict[str, tuple[int, ...]] = field(default_factory=dict)
+
+    @property
+    def before_max_m(self) -> float:
+        return max(self.before_m.values(), default=0.0)
+
+    @property
+    def after_max_m(self) -> float:
+        return max(self.after_m.values(), default=0.0)
+
+
+def rebalance(
+    area: Area,
+    passes: dict[int, Pass],
+    boats: Sequence[BoatLeft],
+    footprint_m: float,
+    params: PlanParams | None = None,
+    time_limit_s: float = 30.0,
+) -> Rebalanced:
+    """MinMax relocation of the remaining passes across ``boats`` (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        If a boat's pass id is not in ``passes``, or a pass is held by two boats.
+    """
+    from agent.replan import ReplanFailed, replan_route
+
+    held = [pid for b in boats for pid in b.passes]
+    if len(held) != len(set(held)):
+        raise ValueError("Expected every remaining pass to be held by one boat; some are held twice.")
+    unknown = sorted(set(held) - set(passes))
+    if unknown:
+        raise ValueError(f"Expected remaining pass ids among the plan's passes; unknown {unknown}.")
+    params = params or PlanParams(seed=0, time_limit_s=2.0)
+    t0 = time.perf_counter()
+    by_name = {b.boat: b for b in boats}
+    cache: dict[tuple[str, frozenset[int]], tuple[float, Route | None]] = {}
+
+    def cost(name: str, ids: frozenset[int]) -> tuple[float, Route | None]:
+        key = (name, ids)
+        if key not in cache:
+            if not ids:
+                cache[key] = (0.0, None)
+            else:
+                b = by_name[name]
+                order = [pid for pid in held if pid in ids] + sorted(ids - set(held))
+                boat = Boat(footprint_m, b.radius_m, b.speed_mps)
+                try:
+                    route = replan_route(area, [passes[i] for i in order], boat, b.pose, params)
+                    cache[key] = (route.length_m, route)
+                except ReplanFailed:
+                    cache[key] = (math.inf, None)
+        return cache[key]
+
+    sets = {b.boat: frozenset(b.passes) for b in boats}
+    before = {n: cost(n, s)[0] for n, s in sets.items()}
+    moves = 0
+    while time.perf_counter() - t0 < time_limit_s:
+        lengths = {n: cost(n, s)[0] for n, s in sets.items()}
+        longest = max(lengths, key=lambda n: lengths[n])
+        worst = lengths[longest]
+        best: tuple[float, int, str] | None = None
+        for pid in sorted(sets[longest]):
+            for other in sets:
+                if other == longest:
+                    continue
+                a = cost(longest, sets[longest] - {pid})[0]
+                b = cost(other, sets[other] | {pid})[0]
+                rest = max((v for n, v in lengths.items() if n not in (longest, other)), default=0.0)
+                new_max = max(a, b, rest)
+                if new_max < worst - 1e-6 and (best is None or new_max < best[0]):
+                    best = (new_max, pid, other)
+            if time.perf_counter() - t0 >= time_limit_s:
+                break
+        if best is None:
+            break
+        _, pid, other = best
+        sets[longest] = sets[longest] - {pid}
+        sets[other] = sets[other] | {pid}
+        moves += 1
+    after = {n: cost(n, s)[0] for n, s in sets.items()}
+    routes = {n: cost(n, s)[1] for n, s in sets.items()}
+    order = {n: tuple(pid for pid, _ in r.visits) if r else () for n, r in routes.items()}
+    return Rebalanced(routes, before, after, moves, time.perf_counter() - t0, order)
+
+
+# ------------------------------------------------------------------ what the shore knows
+
+
+def remaining_pass_ids(assignment: am.Assignment, telemetry: Any, events: Sequence[Any]) -> tuple[int, ...]:
+    """Pass ids a boat has left, in order: from its last ``replanned`` event of this version when there
+    is one (``passes_total - passes_done`` of its ``pass_ids``), else the assignment's after ``passes_done``."""
+    done, total = (
+        (telemetry.passes_done, telemetry.passes_total) if telemetry else (0, len(assignment.passes))
+    )
+    left = max(total - done, 0)
+    replans = [
+        e
+        for e in events
+        if e.kind == "replanned"
+        and e.data.get("version", assignment.version) == assignment.version
+        and "pass_ids" in e.data
+    ]
+    if replans:
+        ids = [int(i) for i in replans[-1].data["pass_ids"]]
+        return tuple(ids[len(ids) - left :]) if left else ()
+    ordered = [p.id for p in assignment.ordered_passes()]
+    return tuple(ordered[len(ordered) - left :]) if left else ()
+
+
+def fleet_inputs(
+    assignments: dict[str, am.Assignment],
+    states: dict[str, Any],
+    navigable_lonlat: Any = None,
+) -> tuple[Area, LocalFrame, dict[int, Pass], list[BoatLeft]]:
+    """Build the rebalance inputs from the signed assignments and the boats' ``BoatState``s."""
+    from shapely.geometry import MultiPoint, Polygon
+
+    from agent.replan import area_from_navigable, passes_from_assignment
+
+    first = next(iter(assignments.values()))
+    frame = LocalFrame(first.start.lon, first.start.lat)
+    passes: dict[int, Pass] = {}
+    boats: list[BoatLeft] = []
+    points: list[tuple[float, float]] = []
+    for name, a in assignments.items():
+        passes.update({p.id: p for p in passes_from_assignment(a, frame)})
+        st = states.get(name)
+        tm = st.telemetry if st is not None else None
+        ids = remaining_pass_ids(a, tm, list(st.events) if st is not None else [])
+        if tm is not None and tm.lat is not None and tm.lon is not None:
+            lon, lat, hdg = tm.lon, tm.lat, tm.heading_deg or 0.0
+        else:
+            lon, lat, hdg = a.start.lon, a.start.lat, a.start.heading_deg
+        x, y = frame.to_local_xy(np.array([lon]), np.array([lat]))
+        radius = (tm.turning_radius_m if tm is not None else None) or a.turning_radius_m
+        boats.append(
+            BoatLeft(name, Pose(float(x[0]), float(y[0]), compass_to_heading(hdg)), radius, a.speed_mps, ids)
+        )
+        points += [(lon, lat), *a.route]
+    if navigable_lonlat is None:
+        fence = next((a.geofence for a in assignments.values() if a.geofence), None)
+        if fence:
+            navigable_lonlat = Polygon(fence[0], fence[1:])
+    if navigable_lonlat is None:
+        hull = frame.to_local(MultiPoint(points)).envelope.buffer(BOX_MARGIN_M, join_style="mitre")
+        navigable_lonlat = frame.to_lonlat(hull)
+    return area_from_navigable(navigable_lonlat, frame), frame, passes, boats
+
+
+def new_assignments(
+    old: dict[str, am.Assignment],
+    result: Rebalanced,
+    passes: dict[int, Pass],
+    frame: LocalFrame,
+    boats: Sequence[BoatLeft],
+    ttl_s: float,
+    now: float | None = None,
+) -> dict[str, tuple[int, bytes]]:
+    """Assignment payloads (version + 1) for every boat that still has passes after ``result``."""
+    from agent.drift_monitor import assignment_from_route
+
+    issued = time.time() if now is None else now
+    radius = {b.boat: b.radius_m for b in boats}
+    out: dict[str, tuple[int, bytes]] = {}
+    for name, route in result.routes.items():
+        if route is None:
+            continue
+        a = assignment_from_route(old[name], route, passes, frame, radius[name])
+        a = msgspec.structs.replace(
+            a, version=old[name].version + 1, issued_at=issued, expires_at=issued + ttl_s
+        )
+        out[name] = (a.version, am.encode(a))
+    return out
+
+
+def rebalance_once(
+    shore: Any,
+    public_key: Any,
+    ttl_s: float,
+    navigable_lonlat: Any = None,
+    ack_timeout_s: float = 10.0,
+    say: Callable[[str], None] = print,
+) -> Rebalanced | None:
+    """One rebalance over a ``ShoreComms``: read its assignments and boat states, publish the result."""
+    from common import signing
+
+    with shore._lock:
+        envelopes = dict(shore._current)
+    assignments = {
+        b: am.decode(signing.verify(public_key, env).encode()) for b, env in sorted(envelopes.items())
+    }
+    if not assignments:
+        say("no assignments to rebalance (run 'shore assign' first)")
+        return None
+    states = {st.boat: st for st in shore.snapshot()}
+    area, frame, passes, boats = fleet_inputs(assignments, states, navigable_lonlat)
+    result = rebalance(area, passes, boats, next(iter(assignments.values())).footprint_m)
+    say(
+        f"remaining max route {result.before_max_m:.0f} m -> {result.after_max_m:.0f} m "
+        f"({result.moves} passes moved, {result.runtime_s:.1f} s)"
+    )
+    if result.moves == 0:
+        return result
+    payloads = new_assignments(assignments, result, passes, frame, boats, ttl_s)
+    for r in shore.assign(payloads, timeout_s=ack_timeout_s):
+        say(f"{r.boat:>10}: v{r.version} " + ("accepted" if r.accepted else f"not accepted: {r.reason}"))
+    return result
+
+
+# ------------------------------------------------------------------ CLI
+
+
+def add_rebalance_command(sub: Any) -> None:
+    """Register ``shore rebalance`` on ``shore``'s subparsers."""
+    from .commands_fleet import _common
+
+    r = sub.add_parser(
+        "rebalance",
+        help="re-split the remaining passes across the fleet (after a replan)",
+        allow_abbrev=False,
+    )
+    _common(r)
+    r.add_argument("--auto", action="store_true", help="keep running: rebalance on each 'replanned' event")
+    r.add_argument(
+        "--navigable", metavar="NAV.geojson", help="navigable water (default: geofence, else a box)"
+    )
+    r.add_argument("--wait", metavar="S", type=float, default=2.0, help="listen S s for telemetry first (2)")
+    r.add_argument("--timeout", metavar="S", type=float, default=10.0, help="seconds to wait for acks (10)")
+
+
+def run_rebalance(args: argparse.Namespace) -> int:
+    """Run ``shore rebalance`` (exit 0; errors propagate to ``shore.cli.main``)."""
+    from common.geo import polygon_from_geojson
+
+    from .commands_fleet import _config, _open_shore
+
+    cfg = _config(args)
+    nav = None
+    if args.navigable:
+        nav = polygon_from_geojson(json.loads(Path(args.navigable).read_text()), args.navigable)
+    shore = _open_shore(args, cfg, need_key=True)
+    public = shore._key.public_key()
+    try:
+        time.sleep(args.wait)
+        if not args.auto:
+            rebalance_once(shore, public, cfg.ttl_s, nav, args.timeout)
+            return 0
+        seen = {(st.boat, e.seq) for st in shore.snapshot() for e in st.events if e.kind == "replanned"}
+        print("waiting for 'replanned' events (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(0.5)
+                new = {
+                    (st.boat, e.seq) for st in shore.snapshot() for e in st.events if e.kind == "replanned"
+                }
+                if new - seen:
+                    seen |= new
+                    time.sleep(1.0)  # let the boat's telemetry show the new radius and passes
+                    rebalance_once(shore, public, cfg.ttl_s, nav, args.timeout)
+        except KeyboardInterrupt:
+            return 0
+    finally:
+        shore.close()

@@ -1,0 +1,147 @@
+"""``shore rebalance``: after one boat replanned with a larger radius, re-splitting the fleet's remaining
+passes (MinMax relocate, each route planned with its boat's own radius from its current pose by the
+shore planner's stages) lowers the longest remaining route; and one Zenoh round trip publishes the new
+signed assignments (version + 1) that the boats receive and ack."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import zenoh
+from shapely.geometry import box
+
+from agent.replan import check_contract
+from common import assignment as am
+from common import protocol as proto
+from common import signing
+from common.area import make_area
+from common.fleet import plan_fleet
+from common.frame import LocalFrame
+from common.types import Boat, Pose
+from common.zenoh_config import build_config
+from shore.fleet_comms import BoatState, ShoreComms
+from shore.rebalance import fleet_inputs, rebalance, rebalance_once
+from tests.comms_helpers import endpoint
+
+HOME = (10.7522, 59.9139)
+FLEET = "f1"
+BIG_RADIUS_M = 12.0
+
+
+def fleet_after_replan() -> tuple[dict[str, am.Assignment], dict[str, BoatState]]:
+    """Two boats (s = 10 m, r = 5 m, 3 m/s) share a 160 x 100 m rectangle 10 m NE of HOME (MinMax plan,
+    both starting at HOME). Boat ``b0`` sailed one pass, then its steering degraded: it replanned with
+    r = 12 m (its ``replanned`` event lists the passes it kept, its telemetry shows the radius); boat
+    ``b1`` has all but one of its passes done. Each stands at the end of its last pass."""
+    home = LocalFrame(*HOME)
+    cover = box(10.0, 10.0, 170.0, 110.0)
+    area = make_area(home.to_lonlat(cover), home.to_lonlat(cover.buffer(60.0)))
+    hx, hy = area.frame.to_local_xy(np.array([HOME[0]]), np.array([HOME[1]]))
+    start = Pose(float(hx[0]), float(hy[0]), 0.0)
+    plan = plan_fleet(area, Boat(10.0, 5.0, 3.0), [start, start], 2)
+    names = ["b0", "b1"]
+    out = am.assignments_from_plan(plan, FLEET, 7, 3600.0)
+    import msgspec
+
+    assignments = {n: msgspec.structs.replace(a, boat=n) for n, a in zip(names, out, strict=True)}
+    states: dict[str, BoatState] = {}
+    for n, a in assignments.items():
+        ordered = a.ordered_passes()
+        replanned = n == "b0"
+        done = 1 if replanned else len(ordered) - 1
+        lon, lat = ordered[done - 1].points[-1]
+        (x0, y0), (x1, y1) = ordered[done - 1].points[-2], ordered[done - 1].points[-1]
+        hdg = (math.degrees(math.atan2((x1 - x0) * math.cos(math.radians(lat)), y1 - y0))) % 360.0
+        left = [p.id for p in ordered[done:]]
+        tm = proto.Telemetry(
+            fleet=FLEET, boat=n, t=0.0, lat=lat, lon=lon, heading_deg=hdg, mode="AUTO", armed=True,
+            assignment_version=a.version, passes_done=done, passes_total=len(ordered),
+            turning_radius_m=BIG_RADIUS_M if replanned else a.turning_radius_m,
+        )  # fmt: skip
+        events: deque[proto.Event] = deque(maxlen=50)
+        if replanned:
+            data = {"version": a.version, "old_radius_m": 5.0, "new_radius_m": BIG_RADIUS_M}
+            data.update(passes_left=len(left), pass_ids=left[::-1])
+            events.append(proto.Event(fleet=FLEET, boat=n, seq=1, t=0.0, kind="replanned", data=data))
+        states[n] = BoatState(n, True, time.time(), tm, None, events)
+    return assignments, states
+
+
+def test_rebalance_lowers_the_longest_remaining_route() -> None:
+    """The replanned boat's longer turns make it the longest; moving passes to the other boat lowers the
+    fleet's remaining max route length, every remaining pass is still sailed once, and each new route
+    obeys the plan contract at its own boat's radius."""
+    assignments, states = fleet_after_replan()
+    area, _frame, passes, boats = fleet_inputs(assignments, states)
+    assert {b.boat: b.radius_m for b in boats} == {"b0": BIG_RADIUS_M, "b1": 5.0}
+    result = rebalance(area, passes, boats, 10.0, time_limit_s=40.0)
+    assert result.moves >= 1
+    assert result.after_max_m < result.before_max_m
+    held = sorted(pid for b in boats for pid in b.passes)
+    assert sorted(pid for ids in result.passes.values() for pid in ids) == held
+    for b in boats:
+        route = result.routes[b.boat]
+        if route is not None:
+            check_contract(route, area, b.radius_m)
+    print(
+        f"\nFIGURES rebalance: remaining max {result.before_max_m:.0f} -> {result.after_max_m:.0f} m "
+        f"(before {result.before_m}, after {result.after_m}), {result.moves} moves, {result.runtime_s:.1f} s"
+    )
+
+
+@pytest.mark.timeout(120)
+def test_rebalance_round_trip_over_zenoh(tmp_path: Path) -> None:
+    """A real ShoreComms on loopback holds the signed v7 assignments and hears the boats' telemetry and
+    ``replanned`` event from a boat-side session; ``rebalance_once`` publishes signed v8 assignments,
+    which the boat side verifies, decodes and acks."""
+    assignments, states = fleet_after_replan()
+    key = signing.generate()
+    ep = endpoint()
+    shore = ShoreComms(
+        FLEET, private_key=key, listen=[ep], mode="peer", state_dir=tmp_path, learn_timeout_s=0.2
+    )
+    boat = zenoh.open(build_config("client", connect=[ep]))
+    got: dict[str, am.Assignment] = {}
+    lock = threading.Lock()
+
+    def on_assignment(sample: Any) -> None:
+        _, name, _ = proto.parse_key(str(sample.key_expr))
+        a = am.decode(signing.verify(key.public_key(), sample.payload.to_bytes()).encode())
+        with lock:
+            got[name] = a
+        ack = proto.Ack(fleet=FLEET, boat=name, version=a.version, accepted=True)
+        boat.put(proto.key(FLEET, name, "ack"), proto.encode(ack))
+
+    try:
+        sub = boat.declare_subscriber(proto.key(FLEET, "*", "assignment"), on_assignment)
+        for n, a in assignments.items():
+            shore.publish_assignment(n, am.encode(a))
+        time.sleep(0.5)
+        for n, st in states.items():
+            assert st.telemetry is not None
+            boat.put(proto.key(FLEET, n, "telemetry"), proto.encode(st.telemetry))
+            for e in st.events:
+                boat.put(proto.key(FLEET, n, "event"), proto.encode(e))
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and sum(s.telemetry is not None for s in shore.snapshot()) < 2:
+            time.sleep(0.05)
+        result = rebalance_once(shore, key.public_key(), 3600.0, ack_timeout_s=10.0, say=lambda _m: None)
+        assert result is not None and result.after_max_m < result.before_max_m
+        with lock:
+            v8 = {n: a for n, a in got.items() if a.version == 8}
+        assert v8, "no version-8 assignment reached the boat side"
+        for n, a in v8.items():
+            assert a.boat == n and a.turning_radius_m == (BIG_RADIUS_M if n == "b0" else 5.0)
+            assert [p.id for p in a.ordered_passes()] == list(result.passes[n])
+        assert {s.boat: s.ack.version for s in shore.snapshot() if s.ack} == dict.fromkeys(v8, 8)
+        sub.undeclare()
+    finally:
+        boat.close()
+        shore.close()
