@@ -17,7 +17,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-FLEET_COMMANDS = ("keygen", "assign", "status", "command", "export", "certs", "logs")
+FLEET_COMMANDS = ("keygen", "assign", "status", "command", "export", "certs", "logs", "rebalance")
 EXIT_REJECTED, EXIT_TIMEOUT = 1, 3
 
 
@@ -74,6 +74,9 @@ def add_fleet_commands(sub: Any) -> None:
     from .logs_cli import add_logs_command  # logs pull: the boats' sonar logs
 
     add_logs_command(sub)
+    from .rebalance import add_rebalance_command  # re-split the remaining passes after a replan
+
+    add_rebalance_command(sub)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -106,6 +109,10 @@ def run_fleet_command(args: argparse.Namespace) -> int:
         from .logs_cli import run_logs
 
         return run_logs(args)
+    if args.command == "rebalance":
+        from .rebalance import run_rebalance
+
+        return run_rebalance(args)
     fn = {
         "keygen": _keygen,
         "assign": _assign,
