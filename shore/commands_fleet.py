@@ -285,8 +285,16 @@ def _assign(args: argparse.Namespace) -> int:
     return EXIT_REJECTED if rejected else EXIT_TIMEOUT if missing else 0
 
 
+def _replans(st: Any) -> int:
+    """Replans of the running version among the boat's recent events (0: radius as assigned)."""
+    v = st.telemetry.assignment_version if st.telemetry else None
+    return sum(1 for e in st.events if e.kind == "replanned" and e.data.get("version", v) == v)
+
+
 def _status_rows(shore: Any) -> list[dict[str, Any]]:
-    return [st.as_json() for st in sorted(shore.snapshot(), key=lambda s: s.boat)]
+    return [
+        {**st.as_json(), "replans": _replans(st)} for st in sorted(shore.snapshot(), key=lambda s: s.boat)
+    ]
 
 
 def _table(shore: Any) -> Any:
@@ -323,7 +331,7 @@ def _table(shore: Any) -> Any:
             ProgressBar(total=max(total, 1), completed=done, width=20),
             f(tm.speed_mps if tm else None),
             f(tm.xte_m if tm else None),
-            f(tm.turning_radius_m if tm else None),
+            f(tm.turning_radius_m if tm else None) + (" [yellow]replanned[/]" if _replans(st) else ""),
             str(tm.sonar_fixes) if tm else "-",
             "-" if st.last_seen is None else f"{now - st.last_seen:.1f} s ago",
         )

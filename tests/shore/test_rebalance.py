@@ -145,3 +145,26 @@ def test_rebalance_round_trip_over_zenoh(tmp_path: Path) -> None:
     finally:
         boat.close()
         shore.close()
+
+
+def test_status_marks_the_replanned_boat() -> None:
+    """``shore status`` shows the radius in use and a 'replanned' marker for the boat that replanned (and
+    ``replans`` in ``--json``); the other boat shows its assigned radius without a marker."""
+    from rich.console import Console
+
+    from shore.commands_fleet import _status_rows, _table
+
+    _, states = fleet_after_replan()
+
+    class Snap:
+        fleet = FLEET
+
+        def snapshot(self) -> list[BoatState]:
+            return list(states.values())
+
+    rows = {r["boat"]: r for r in _status_rows(Snap())}
+    assert (rows["b0"]["replans"], rows["b1"]["replans"]) == (1, 0)
+    console = Console(width=200, record=True)
+    console.print(_table(Snap()))
+    lines = {ln.split()[1]: ln for ln in console.export_text().splitlines() if " b0 " in ln or " b1 " in ln}
+    assert "12.0 replanned" in lines["b0"] and "5.0" in lines["b1"] and "replanned" not in lines["b1"]
