@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/shore demo -o demo-out
+	$(VENV)/bin/shore demo --fleet 3 -o demo-out
 
 test: $(STAMP)
 	$(PY) -m pytest -q

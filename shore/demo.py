@@ -8,7 +8,8 @@
 * K agents as real processes (``python -m agent.cli run --config boats/<boat>/agent.toml``), each
   with its own config, state directory and log directory, as systemd would run them;
 
-assigns through the code path of ``shore assign --plan``, shows the fleet live (the ``shore status``
+assigns through the code path of ``shore assign`` (its in-memory plan → signed assignments → re-put
+until acked), shows the fleet live (the ``shore status``
 table on a terminal, a plain progress line otherwise), injects the ``--fault`` specs
 (:mod:`shore.demo_faults`) on schedule, and once every boat is home writes ``plan.geojson``,
 ``plan.png``, ``tracks.geojson``, ``tracks.png``, ``report.json``, ``report.md`` and
@@ -375,17 +376,19 @@ class FleetLog:
             tm = self.telemetry.get(boat)
             return tm[-1] if tm else None
 
-    def acked_fixes(self, boat: str) -> int:
-        """Sonar fixes the boat reported as logged: the sum of the counter's maxima over agent restarts."""
+    def acked_fixes(self, boat: str) -> list[tuple[float, int]]:
+        """Sonar fixes the boat reported as logged, per agent run (its counter restarts from 0):
+        ``(time of the last report, highest count)`` of each run."""
         with self.lock:
-            counts = [t.sonar_fixes for t in self.telemetry.get(boat, [])]
-        total, run_max, prev = 0, 0, 0
-        for c in counts:
-            if c < prev:  # the agent restarted: its counter started again from 0
-                total += run_max
-                run_max = 0
-            run_max, prev = max(run_max, c), c
-        return total + run_max
+            counts = [(t.t, t.sonar_fixes) for t in self.telemetry.get(boat, [])]
+        runs: list[tuple[float, int]] = []
+        prev = -1
+        for t, c in counts:
+            if not runs or c < prev:  # the agent restarted
+                runs.append((t, c))
+            runs[-1] = (t, max(runs[-1][1], c))
+            prev = c
+        return runs
 
 
 def _open_shore(ep: str, key: Any, state_dir: Path, fleet_log: FleetLog) -> Any:
@@ -589,7 +592,7 @@ def run_demo(p: DemoParams) -> int:
         )
         if not shore.wait(lambda st: all(b in st and st[b].alive for b in boats), 60):
             raise FlotillaError("the agents did not join the shore within 60 s (see boats/*/agent.log)")
-        payloads = _payloads(p, out, plan, boats)
+        payloads = _payloads(p, plan, boats)
         results = shore.assign(payloads, timeout_s=30, progress=lambda b, m: view.say(f"{b:>10}: {m}"))
         bad = [r for r in results if not r.accepted]
         if bad:
@@ -637,6 +640,10 @@ def run_demo(p: DemoParams) -> int:
                 break
             view.update(shore, sim_s, _progress_line(fleet_log, boats, finished, dead))
             time.sleep(0.2)
+        record["agents_alive_at_end"] = {
+            b: a.proc is not None and a.proc.poll() is None for b, a in agents.items()
+        }
+        record["sitl_state"] = sitl.request({"cmd": "state"}).get("boats")
         if shore is not None:
             time.sleep(0.5)
             from .commands_fleet import _status_rows
@@ -663,20 +670,24 @@ def run_demo(p: DemoParams) -> int:
     return 0 if ok else EXIT_UNFINISHED
 
 
-def _payloads(p: DemoParams, out: Path, plan: Any, boats: list[str]) -> dict[str, tuple[int, bytes]]:
-    """Signed-to-be assignments, exactly as ``shore assign --plan plan.geojson`` builds them."""
-    from .commands_fleet import _payloads as assign_payloads
-    from .fleet_config import BoatEntry, FleetConfig
+def _payloads(p: DemoParams, plan: Any, boats: list[str]) -> dict[str, tuple[int, bytes]]:
+    """The assignments exactly as ``shore assign --area`` builds them from its in-memory plan
+    (``common.assignment.assignments_from_plan``, then each boat's id and speed; no geofence)."""
+    import msgspec
 
-    cfg = FleetConfig(
-        fleet=FLEET_ID,
-        boats=tuple(BoatEntry(b, None, p.radius_m, p.speed_mps) for b in boats),
-        footprint_m=p.footprint_m,
-        turning_radius_m=p.radius_m,
-        speed_mps=p.speed_mps,
-    )
-    args = argparse.Namespace(plan=str(out / "plan.geojson"), geofence=None)
-    return assign_payloads(args, cfg, cfg.boats_for(len(boats)))
+    from common import assignment as am
+
+    from .fleet_config import FleetConfig
+
+    version, ttl_s = int(time.time() * 1000), FleetConfig().ttl_s
+    out = {}
+    for a in am.assignments_from_plan(plan, FLEET_ID, version, ttl_s, time.time()):
+        if a.boat in boats:
+            out[a.boat] = (
+                version,
+                am.encode(msgspec.structs.replace(a, speed_mps=p.speed_mps, geofence=None)),
+            )
+    return out
 
 
 def _schedule(faults: Sequence[DemoFault]) -> list[tuple[float, str, DemoFault]]:
@@ -813,13 +824,10 @@ def _write_outputs(
     reports = []
     for r in plan.routes:
         b = r.boat
-        tm = fleet_log.last_telemetry(b)
         ev = finished.get(b)
-        done = (
-            int(ev.data.get("passes_done", tm.passes_done if tm else 0))
-            if ev
-            else (tm.passes_done if tm else 0)
-        )
+        with fleet_log.lock:  # after an on-board replan the 'finished' event counts the new plan's passes
+            seen = [t.passes_done for t in fleet_log.telemetry.get(b, [])]
+        done = max([*seen, int(ev.data.get("passes_done", 0)) if ev else 0])
         replans = []
         with fleet_log.lock:
             evs = list(fleet_log.events.get(b, []))
@@ -858,8 +866,10 @@ def _write_outputs(
     origin = sitl.origin if sitl is not None else (math.nan, math.nan)
     doc = report_json(inputs, cov, float(getattr(plan.stats, "ideal_m", 0.0)), origin, reports)
     notes = [
-        (f"Wall time {record.get('wall_s', 0):.0f} s on {os.cpu_count()} cores; telemetry {p.telemetry_hz:g} Hz "
-        f"(wall) per boat, tracks from it, holes filled from the sonar logs."),
+        (
+            f"Wall time {record.get('wall_s', 0):.0f} s on {os.cpu_count()} cores; telemetry {p.telemetry_hz:g} Hz "
+            f"(wall) per boat, tracks from it, holes filled from the sonar logs."
+        ),
         f"Simulated hulls turn down to {p.hull_m:g} m; planned with {p.radius_m:g} m.",
     ]
     if p.faults:
@@ -889,7 +899,9 @@ def _write_outputs(
             for b in boats
         }
     for b in boats:
-        record["boats"][b]["acked_sonar_fixes"] = fleet_log.acked_fixes(b)
+        runs = fleet_log.acked_fixes(b)
+        record["boats"][b]["acked_sonar_fixes"] = sum(c for _, c in runs)
+        record["boats"][b]["acked_sonar_runs"] = runs
     record["sitl_cmd"] = sitl.cmd if sitl is not None else None
     (out / "demo-log.json").write_text(json.dumps(record, indent=1, default=str), encoding="utf-8")
     return all(b in finished or b in dead for b in boats)
