@@ -67,7 +67,7 @@ def make_assignment(
 ) -> bytes:
     """Encoded valid ``Assignment`` JSON inside ``BOX``: a transit from ``START`` to two sweep passes
     joined by a turn (``route`` replaces the four pass points). The real agent sails it in ~6 s at
-    SITL speed-up 30."""
+    SITL speed-up 30 (~3 s at 60)."""
     now = time.time() if issued_at is None else issued_at
     passes = route or [(2.0004, 41.0004), (2.0020, 41.0004), (2.0020, 41.0010), (2.0004, 41.0010)]
     route = [START, *passes]

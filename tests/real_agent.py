@@ -19,7 +19,7 @@ from tests.comms_helpers import BOX, FLEET, REPO, START, stop
 # Homes of the SITL boats: the south-west corner of BOX (route starts are ~50 m away); boats beyond
 # the first start 10 m east of the previous one.
 HOME = START
-SPEEDUP = 30.0
+SPEEDUP = 60.0
 
 
 def _env() -> dict[str, str]:
