@@ -47,6 +47,9 @@ EVENT_KINDS = (
     "link_lost",
     "chunk",
     "command",
+    "accepted",
+    "autopilot_reset",
+    "returning_home",
 )
 COMMAND_ACTIONS = ("pause", "resume", "abort")
 
