@@ -198,7 +198,8 @@ def build_plan(
         else:
             for i in (idx[j] for j in douglas_peucker(xy[idx], tol)):
                 kept.setdefault(i, (-1, False))
-    kept.pop(0, None)  # the start: the boat is already there
+    if kept.get(0, (-1, False))[0] < 0:
+        kept.pop(0, None)  # the start: the boat is already there (kept when a pass begins right there)
     waypoints: list[Waypoint] = []
     starts: dict[int, int] = {}
     ends: dict[int, int] = {}
