@@ -86,7 +86,8 @@ def rebalance(
     ValueError
         If a boat's pass id is not in ``passes``, or a pass is held by two boats.
     """
-    from agent.replan import ReplanFailed, replan_route
+    from agent.drift import ReplanFailed
+    from agent.replan import replan_route
 
     held = [pid for b in boats for pid in b.passes]
     if len(held) != len(set(held)):
