@@ -371,6 +371,18 @@ class FleetLog:
         with self.lock:
             return next((e for e in self.events.get(boat, []) if e.kind == kind and e.t >= after), None)
 
+    def finished(self, boat: str, version: int, after: float) -> Any:
+        """The boat's first 'finished' event of assignment ``version`` (raised after ``after``)."""
+        with self.lock:
+            return next(
+                (
+                    e
+                    for e in self.events.get(boat, [])
+                    if e.kind == "finished" and e.t >= after and e.data.get("version", version) == version
+                ),
+                None,
+            )
+
     def last_telemetry(self, boat: str) -> Any:
         with self.lock:
             tm = self.telemetry.get(boat)
@@ -600,6 +612,8 @@ def run_demo(p: DemoParams) -> int:
         t0, t0_unix = time.monotonic(), time.time()
         version = results[0].version
         record["version"] = version
+        versions = {b: version for b in boats}
+        record["rebalanced"] = {}
         longest = max(r.length_m for r in plan.routes)
         timeout = p.timeout_s or longest / p.speed_mps * 2.5 / p.speedup + 60
         todo = _schedule(faults)
@@ -626,11 +640,17 @@ def run_demo(p: DemoParams) -> int:
                 )
             for b in boats:
                 if b not in finished:
-                    ev = fleet_log.first(b, "finished", t0_unix - 0.5)
+                    ev = fleet_log.finished(b, versions[b], t0_unix - 0.5)
                     if ev is not None:
                         finished[b] = ev
                         view.say(f"demo: {b} finished at {(ev.t - t0_unix) * p.speedup:.0f} s")
             _note_gone(shore, dead, record)
+            for b in sorted(dead):
+                seen = shore is not None and record["gone"][b]["seen_gone_after_s"] is not None
+                if seen and b not in record["rebalanced"]:
+                    record["rebalanced"][b] = _rebalance_dead(p, area_path, shore, b, dead, versions, view)
+                    for nb in record["rebalanced"][b].get("versions", {}):
+                        finished.pop(nb, None)
             if all(b in finished or b in dead for b in boats) and not todo:
                 break
             if time.monotonic() - t0 > timeout:
@@ -762,6 +782,66 @@ def _forge(shore: Any, boat: str, payload: bytes) -> int | None:
     env = signing.sign(signing.generate(), am.encode(forged))
     shore.session.put(proto.key(FLEET_ID, boat, "assignment"), env)
     return forged.version
+
+
+def _rebalance_dead(
+    p: DemoParams,
+    area_path: str,
+    shore: Any,
+    gone: str,
+    dead: set[str],
+    versions: dict[str, int],
+    view: _View,
+) -> dict[str, Any]:
+    """Hand a dead boat's remaining passes to the live boats with ``shore rebalance``'s MinMax relocate
+    (:mod:`shore.rebalance`), publish the new assignments (version + 1) and wait for their acks.
+
+    The dead boat's passes first go to the live boat with the fewest left; the relocate search then
+    balances the longest remaining route. Returns what was done (for demo-log.json)."""
+    try:
+        from . import rebalance as rb
+    except ImportError as error:
+        view.say(f"demo: cannot rebalance ({error})")
+        return {"error": str(error)}
+    from common import assignment as am
+    from common import signing
+    from common.geo import polygon_from_geojson
+
+    nav_path = p.navigable or area_path
+    navigable = polygon_from_geojson(json.loads(Path(nav_path).read_text()), nav_path)
+    with shore._lock:
+        envelopes = dict(shore._current)
+    pub = shore._key.public_key()
+    assignments = {b: am.decode(signing.verify(pub, env).encode()) for b, env in sorted(envelopes.items())}
+    states = {st.boat: st for st in shore.snapshot()}
+    area, frame, passes, left = rb.fleet_inputs(assignments, states, navigable)
+    orphans = next((bl.passes for bl in left if bl.boat == gone), ())
+    alive = [bl for bl in left if bl.boat not in dead]
+    if not orphans or not alive:
+        return {"moved": 0}
+    taker = min(alive, key=lambda bl: len(bl.passes))
+    alive = [
+        rb.BoatLeft(bl.boat, bl.pose, bl.radius_m, bl.speed_mps, bl.passes + orphans) if bl is taker else bl
+        for bl in alive
+    ]
+    result = rb.rebalance(area, passes, alive, p.footprint_m, time_limit_s=3.0)
+    payloads = rb.new_assignments(
+        {bl.boat: assignments[bl.boat] for bl in alive}, result, passes, frame, alive, 3600.0
+    )
+    acks = shore.assign(payloads, timeout_s=20, progress=lambda b, m: view.say(f"{b:>10}: {m}"))
+    for r in acks:
+        if r.accepted:
+            versions[r.boat] = r.version
+    view.say(
+        f"demo: {gone} gone; its {len(orphans)} passes rebalanced over {', '.join(payloads)} "
+        f"(remaining max {result.before_max_m:.0f} m -> {result.after_max_m:.0f} m)"
+    )
+    return {
+        "orphans": list(orphans),
+        "versions": {r.boat: r.version for r in acks if r.accepted},
+        "rejected": {r.boat: r.reason for r in acks if not r.accepted},
+        "after_m": result.after_m,
+    }
 
 
 def _note_gone(shore: Any, dead: set[str], record: dict[str, Any]) -> None:

@@ -1,0 +1,268 @@
+"""End to end: ``shore demo`` sails three SITL boats with real agent processes over a real shore router,
+on a 150 m x 100 m open-water box of the Sissabagama 1 km clip (the lake is the navigable water), at
+x60, once without faults and once per field fault.
+
+Every scenario checks, with ``assert_mission_ok``: the demo's outputs and report keys, the coverage of
+the box by the sailed tracks (>= 97 % unless the scenario states its own figure) and that no sonar fix a
+boat acknowledged as logged (telemetry ``sonar_fixes``, summed over agent restarts) is missing from its
+CSV log.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BOX = Path(__file__).with_name("box_150x100.geojson")
+LAKE = Path("/work/shared/lakes/sissabagama_clip_1km.geojson")
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.timeout(240),
+    pytest.mark.skipif(not LAKE.exists(), reason=f"needs the lake clip {LAKE}"),
+]
+REPORT_KEYS = {"inputs", "coverage", "max_m", "ideal_m", "bathymetry_origin", "boats"}
+INPUT_KEYS = {"area", "footprint_m", "turning_radius_m", "speedup", "fleet"}
+BOAT_KEYS = {"boat", "planned_m", "sailed_m", "passes", "passes_done", "replans", "sonar_fixes"}
+
+
+def _rebalance_landed() -> bool:
+    return (ROOT / "shore" / "rebalance.py").exists()
+
+
+def _drift_wired() -> bool:
+    """The agent replans on drift once the agent core raises 'replanned' events (issue 7)."""
+    src = "".join((ROOT / "agent" / f).read_text() for f in ("mission.py", "runner.py"))
+    return "replanned" in src
+
+
+def run_demo(
+    out: Path, *faults: str, timeout_s: float = 200
+) -> tuple[subprocess.CompletedProcess[str], dict, dict]:
+    """``shore demo --fleet 3`` on the box with ``faults``; returns the process, report.json, demo-log.json."""
+    cmd = [sys.executable, "-m", "shore.cli", "demo", "--fleet", "3", "--area", str(BOX), "--navigable", str(LAKE),
+           "--speedup", "60", "--search-time", "1", "--quiet", "-o", str(out)]  # fmt: skip
+    for f in faults:
+        cmd.append(f"--fault={f}")
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s, check=False)
+    report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {}
+    demo_log = json.loads((out / "demo-log.json").read_text()) if (out / "demo-log.json").exists() else {}
+    return res, report, demo_log
+
+
+def csv_rows(log_dir: Path) -> list[dict[str, str]]:
+    rows: list[dict[str, str]] = []
+    for path in sorted(log_dir.glob("sonar-*.csv")):
+        with path.open() as f:
+            rows += list(csv.DictReader(f))
+    return rows
+
+
+def assert_mission_ok(out: Path, report: dict, demo_log: dict, *, min_coverage: float = 0.97,
+                      unfinished: tuple[str, ...] = ()) -> None:  # fmt: skip
+    """The shared checker: outputs, report keys, coverage by the tracks, every pass done, no acked fix lost."""
+    for name in ("plan.geojson", "plan.png", "tracks.geojson", "tracks.png", "report.md", "report.json"):
+        assert (out / name).stat().st_size > 0, name
+    assert set(report) == REPORT_KEYS and set(report["inputs"]) == INPUT_KEYS
+    assert report["inputs"]["fleet"] == 3 and len(report["boats"]) == 3
+    assert report["coverage"] >= min_coverage, report["coverage"]
+    tracks = json.loads((out / "tracks.geojson").read_text())["features"]
+    assert sorted(f["properties"]["boat"] for f in tracks) == ["boat1", "boat2", "boat3"]
+    assert all(f["properties"]["kind"] == "track" and f["geometry"]["type"] == "LineString" for f in tracks)
+    for b in report["boats"]:
+        assert set(b) == BOAT_KEYS
+        if b["boat"] not in unfinished:
+            assert b["passes_done"] >= b["passes"] > 0, b  # a replan may add passes over gaps
+            assert b["sailed_m"] > 0.8 * b["planned_m"], b
+        rows = csv_rows(out / "logs" / b["boat"])
+        assert len(rows) == b["sonar_fixes"]
+        for r in rows:  # every row is a whole, well-formed fix
+            float(r["depth_m"])
+            dt.datetime.fromisoformat(r["time_utc"])
+        acked = demo_log["boats"][b["boat"]]["acked_sonar_fixes"]
+        assert acked > 0 and len(rows) >= acked, (b["boat"], len(rows), acked)
+
+
+def test_demo_without_faults(tmp_path: Path) -> None:
+    """No fault: all three boats finish, report and pictures are written, the paper-style table is in
+    report.md, the shore's final status shows every boat alive with all its passes done."""
+    res, report, demo_log = run_demo(tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log)
+    md = (tmp_path / "report.md").read_text()
+    assert "| k | ideal (km) | max planned (km)" in md and "| boat1 |" in md
+    assert report["max_m"] == max(b["sailed_m"] for b in report["boats"]) and report["ideal_m"] > 0
+    plan = json.loads((tmp_path / "plan.geojson").read_text())
+    assert sum(f["properties"]["kind"] == "route" for f in plan["features"]) == 3
+    for st in demo_log["shore_status"]:
+        assert st["alive"] and st["telemetry"]["passes_done"] == st["telemetry"]["passes_total"] > 0
+
+
+@pytest.mark.xfail(not _drift_wired(), reason="issue 7: the agent core does not yet run the drift detector "
+                   "and on-board replanner (no 'replanned' event)", strict=False)  # fmt: skip
+def test_steering_degrades_replan_with_larger_radius(tmp_path: Path) -> None:
+    """boat2's steering degrades (true radius x2, dead band) at 60 s: it replans with a larger radius
+    and completes its survey; coverage >= 95 % (the wider turns leave some corners)."""
+    res, report, demo_log = run_demo(tmp_path, "boat2:steering=2.0@60")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.95)
+    [boat2] = [b for b in report["boats"] if b["boat"] == "boat2"]
+    assert boat2["replans"], boat2
+    r = boat2["replans"][0]
+    assert r["new_radius_m"] > r["old_radius_m"] and r["at_s"] >= 60
+
+
+def test_shore_down_and_back(tmp_path: Path) -> None:
+    """The shore's router is closed at 100 s and a new one opened at 250 s: the boats finish their
+    survey meanwhile; the new shore shows each boat alive, all passes done and its 'finished' event
+    (sent from the boat's outbox); the tracks' hole is filled from the sonar logs."""
+    res, report, demo_log = run_demo(tmp_path, "link:shore-down@100-250")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log)
+    assert [f["action"] for f in demo_log["faults"]] == ["start", "end"]
+    for st in demo_log["shore_status"]:
+        assert st["alive"], st["boat"]
+        assert st["telemetry"]["passes_done"] == st["telemetry"]["passes_total"] > 0
+        assert st["ack"]["accepted"] and st["ack"]["version"] == demo_log["version"]
+        assert any(e["kind"] == "finished" for e in st["events"]), st["boat"]
+
+
+def test_agent_sigkilled_and_restarted_resumes(tmp_path: Path) -> None:
+    """boat1's agent is SIGKILLed at 150 s and started again: it resumes at the pass it was on (passes
+    done never go down, no pass is reported done twice), no acked sonar fix is lost across the kill."""
+    res, report, demo_log = run_demo(tmp_path, "boat1:agent-kill@150")
+    assert res.returncode == 0, res.stderr[-2000:]
+    # Coverage allowed: 80 %. The agent logs the sonar, and its restart takes ~3 s of wall time, which
+    # is ~180 simulated s at x60: the boat sails on under its autopilot meanwhile, but nothing is logged
+    # and (by design) the agent resumes where the boat is, without re-sailing. At sea it is ~5 s.
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.80)
+    b1 = demo_log["boats"]["boat1"]
+    assert b1["agent_starts"] == 2
+    series = b1["passes_done_series"]
+    assert series == sorted(series), series
+    done = [e["data"].get("pass_id") for e in b1["events"] if e["kind"] == "pass_done"]
+    assert len(done) == len(set(done)), done
+    runs = b1["acked_sonar_runs"]
+    assert len(runs) == 2, runs
+    rows = csv_rows(tmp_path / "logs" / "boat1")
+    t_last_first_run = runs[0][0]
+    before = [r for r in rows if dt.datetime.fromisoformat(r["time_utc"]).timestamp()
+              <= t_last_first_run + 0.5]  # fmt: skip
+    assert len(before) >= runs[0][1]
+
+
+def test_autopilot_reboot_recovered(tmp_path: Path) -> None:
+    """boat2's autopilot reboots at 150 s (MANUAL, disarmed): the agent re-arms it and continues."""
+    res, report, demo_log = run_demo(tmp_path, "boat2:reboot@150")
+    assert res.returncode == 0, res.stderr[-2000:]
+    # Coverage allowed: 95 %. After the reboot the boat loops back to rejoin its pass and converges on
+    # the line from a few metres off (the passes overlap by only ~1 m of the 10 m footprint).
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.95)
+    [s2] = [s for s in demo_log["sitl_state"] if s["boat"] == 2]
+    assert s2["reboots"] == 1
+    assert demo_log["boats"]["boat2"]["agent_starts"] == 1
+
+
+def test_sonar_garbage_logs_every_good_fix(tmp_path: Path) -> None:
+    """boat3's sounder streams binary garbage from 60 s to 200 s: the agent does not crash, keeps
+    logging after it, and the log holds every fix it acknowledged."""
+    res, report, demo_log = run_demo(tmp_path, "boat3:sonar=garbage@60-200")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log)
+    assert demo_log["agents_alive_at_end"]["boat3"] and demo_log["boats"]["boat3"]["agent_starts"] == 1
+    start, end = (f["t"] for f in demo_log["faults"])
+    times = [dt.datetime.fromisoformat(r["time_utc"]).timestamp()
+             for r in csv_rows(tmp_path / "logs" / "boat3")]  # fmt: skip
+    assert any(t > end + 0.2 for t in times), "no fix logged after the garbage stopped"
+    inside = [t for t in times if start + 0.3 < t < end - 0.3]
+    assert len(inside) <= 2, inside  # garbage is never logged as a fix
+    assert "Traceback" not in (tmp_path / "boats" / "boat3" / "agent.log").read_text()
+
+
+def test_forged_assignment_rejected_boat_carries_on(tmp_path: Path) -> None:
+    """An assignment signed by a foreign key is put on boat1's key at 100 s: boat1 acks it rejected
+    ('bad signature'), keeps its running version and finishes its survey."""
+    res, report, demo_log = run_demo(tmp_path, "boat1:forged@100")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log)
+    forged = demo_log["faults"][0]["forged_version"]
+    acks = demo_log["boats"]["boat1"]["acks"]
+    assert forged > demo_log["version"]
+    rej = [a for a in acks if not a["accepted"]]
+    assert len(rej) == 1 and "bad signature" in rej[0]["reason"], acks  # the boat cannot trust its version
+    [st] = [s for s in demo_log["shore_status"] if s["boat"] == "boat1"]
+    assert st["telemetry"]["assignment_version"] == demo_log["version"]
+
+
+def test_boat_dies_seen_gone_within_5s(tmp_path: Path) -> None:
+    """boat2 dies for good at 150 s (its autopilot link silent for ever, its agent SIGKILLed): the shore
+    sees it gone within 5 s; the other two finish. Without a rebalance, boat2's remaining passes stay
+    unsurveyed, so the coverage figure allowed here is 75 %."""
+    res, report, demo_log = run_demo(tmp_path, "boat2:sitl-kill@150")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.75, unfinished=("boat2",))
+    gone = demo_log["gone"]["boat2"]["seen_gone_after_s"]
+    assert gone is not None and gone <= 5.0, gone
+    [b2] = [b for b in report["boats"] if b["boat"] == "boat2"]
+    assert b2["passes_done"] < b2["passes"]
+
+
+@pytest.mark.xfail(not _rebalance_landed(), reason="issue 7: 'shore rebalance' (shore/rebalance.py) has not "
+                   "landed; the demo cannot hand a dead boat's passes to the others yet", strict=False)  # fmt: skip
+def test_boat_dies_rebalanced_survey_completed(tmp_path: Path) -> None:
+    """boat2 dies for good at 150 s; `shore rebalance` gives its remaining passes to boat1 and boat3,
+    who finish them: coverage >= 97 % by the two survivors' and boat2's tracks."""
+    res, report, demo_log = run_demo(tmp_path, "boat2:sitl-kill@150")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert_mission_ok(tmp_path, report, demo_log, unfinished=("boat2",))
+    done = demo_log["rebalanced"]["boat2"]
+    assert done["orphans"] and set(done["versions"]) <= {"boat1", "boat3"} and done["versions"], done
+
+
+def test_ctrl_c_leaves_no_process(tmp_path: Path) -> None:
+    """SIGINT to `shore demo` while the boats sail: exit 130, and no sitl or agent process is left."""
+    cmd = [sys.executable, "-m", "shore.cli", "demo", "--fleet", "3", "--area", str(BOX), "--navigable",
+           str(LAKE), "--speedup", "20", "--search-time", "1", "--quiet", "-o", str(tmp_path)]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not list((tmp_path / "logs").glob("*/sonar-*.csv")):
+        time.sleep(0.2)
+    time.sleep(2)
+    pids = _children(proc.pid)
+    assert len(pids) == 4, pids  # one sitl + three agents
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(30) == 130
+    time.sleep(0.5)
+    assert not [p for p in pids if _alive(p)], "processes left behind"
+
+
+def _children(parent: int) -> list[int]:
+    """PIDs of the processes whose parent is ``parent`` (the demo's sitl and agents)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == parent:
+                pids.append(int(d.name))
+    return pids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and stat.read_text().rsplit(")", 1)[1].split()[0] != "Z"
