@@ -257,7 +257,15 @@ class AgentProc:
     """One boat's agent process, with its own config, key copy, state and log directories."""
 
     def __init__(
-        self, boat: str, out: Path, p: DemoParams, mavlink: str, sonar: str, zenoh_ep: str, pub: Path
+        self,
+        boat: str,
+        out: Path,
+        p: DemoParams,
+        mavlink: str,
+        sonar: str,
+        zenoh_ep: str,
+        pub: Path,
+        navigable: str,
     ):
         self.boat = boat
         self.dir = out / "boats" / boat
@@ -283,6 +291,10 @@ class AgentProc:
                     "[telemetry]",
                     f"rate_hz = {p.telemetry_hz!r}",
                     "position_rate_hz = 2.0",
+                    "[drift]",  # replan inside the real water; evidence times in wall seconds
+                    f'navigable = "{navigable}"',
+                    f"min_time_s = {30.0 / p.speedup!r}",
+                    f"replan_interval_s = {120.0 / p.speedup!r}",
                     "[zenoh]",
                     f'connect = ["{zenoh_ep}"]',
                     f'shore_public_key = "{pub}"',
@@ -597,7 +609,8 @@ def run_demo(p: DemoParams) -> int:
         for i, boat in enumerate(boats):
             b = sitl.boats[i]
             mav = "udpout:" + b["mavlink"].removeprefix("udpin:")
-            agents[boat] = AgentProc(boat, out, p, mav, b["sonar"], ep, out / "keys" / "shore.pub")
+            nav = str(Path(p.navigable or area_path).resolve())
+            agents[boat] = AgentProc(boat, out, p, mav, b["sonar"], ep, out / "keys" / "shore.pub", nav)
             agents[boat].start()
         view.say(
             f"demo: sitl pid {sitl.proc.pid}, agents {', '.join(str(a.proc.pid) for a in agents.values() if a.proc)}; waiting for the boats"
