@@ -593,12 +593,15 @@ class Agent:
                 if not is_last_window(plan, cand):
                     self.capacity = min(self.capacity or len(held), len(held))
                 log.info("autopilot holds our mission (%d items): no upload", len(held))
+        uploaded = mission is None
         if mission is None:
             mission = self._upload(window(plan, resume, self.capacity))
             if self.assignment.geofence:
                 proto.upload(self.link, fence_items(self.assignment.geofence), FENCE)
         self.mission = mission
-        running = self.link.mode == "AUTO" and self.link.armed
+        # the autopilot's current item says where we are only in a mission it already held: after an
+        # upload (a new assignment, say, while still in AUTO from the last one) it points into the old one
+        running = self.link.mode == "AUTO" and self.link.armed and not uploaded
         if running:
             cur = self.link.wait("MISSION_CURRENT", 2.5)
             seq = int(cur.seq) if cur is not None else self._cur_seq

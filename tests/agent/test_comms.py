@@ -291,11 +291,6 @@ def test_commands_signed_and_replay_refused(link: dict[str, Any]) -> None:
     _assert_sails(shore, v, link["cfg"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="agent bug: Agent._sync resumes a NEW assignment at the autopilot's MISSION_CURRENT when the "
-    "autopilot is still AUTO+armed from the previous mission (e.g. finished), marking passes done unsailed",
-)
 def test_next_assignment_sailed_from_its_first_pass(link: dict[str, Any]) -> None:
     """After a finished survey (autopilot left in AUTO, armed), a newer assignment is started from its
     first pass ('started', passes_done 0), not 'resumed' with passes counted done that were not sailed."""
