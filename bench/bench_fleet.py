@@ -458,7 +458,7 @@ def scaling_table(rows: list[dict[str, Any]], k: int, search_s: float, side_m: f
     x = np.log([r["passes"] for r in rows])
     y = np.log([r["time_s"] for r in rows])
     slope = float(np.polyfit(x, y, 1)[0])
-    stages = sorted({s for r in rows for s in r["stage_s"]})
+    stages = list(dict.fromkeys(s for r in rows for s in r["stage_s"]))  # pipeline order
     head = (
         f"Protocol: measured {date} on {platform.machine()}, Python {platform.python_version()}, 2 cores; "
         f"k = {k}, dcrc (MinMax search limited to {search_s:g} s), seed 0; open water: a {side_m / 1000:g} km "
