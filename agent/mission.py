@@ -70,6 +70,8 @@ from .mission_items import (
 
 log = logging.getLogger(__name__)
 
+_DRIFT_THINNING_M = 1.0  # waypoint tolerance on turns while drift detection is on (see Agent._thin)
+
 CHUNK_LEAD = 2  # at least this many items before the chunk's end, the next chunk is uploaded
 COMMANDS = ("pause", "resume", "abort")
 EARTH_RADIUS_M = 6378137.0
@@ -199,7 +201,7 @@ class Agent:
             return
         self.state = loaded
         self.assignment = decode(loaded.assignment.encode())
-        self.plan = build_plan(self.assignment, self.wp_radius_m)
+        self.plan = self._thin(self.assignment)
         self.drift = self._monitor(self.assignment)
         log.info(
             "resuming assignment v%d from state: %d/%d passes done",
@@ -243,7 +245,7 @@ class Agent:
             self._event("rejected", version=assignment.version, reason=reason)
             return Ack(False, reason, assignment.version)
         try:
-            build_plan(assignment, self.wp_radius_m)
+            self._thin(assignment)
         except ValueError as error:
             self._event("rejected", version=assignment.version, reason=str(error))
             return Ack(False, str(error), assignment.version)
@@ -478,7 +480,7 @@ class Agent:
 
     def _adopt(self, assignment: Assignment) -> None:
         self.assignment = assignment
-        self.plan = build_plan(assignment, self.wp_radius_m)
+        self.plan = self._thin(assignment)
         self.drift = self._monitor(assignment)
         self.mission = None
         self._fault = ""
@@ -490,6 +492,16 @@ class Agent:
         )  # fmt: skip
         self._synced = False
         self._event("accepted", version=assignment.version, passes=len(self.plan.pass_order))
+
+    def _thin(self, assignment: Assignment) -> MissionPlan:
+        """Waypoints of an assignment. With drift detection on, turns keep points every metre or so:
+        the achieved-radius estimate compares the track with the planned arc, and a coarser chord
+        polygon makes a healthy boat cut its turns enough to look like a drifting one."""
+        settings = getattr(self.config, "drift", None)
+        tol = None
+        if settings is not None and settings.enabled:
+            tol = min(assignment.footprint_m / 4.0, self.wp_radius_m, _DRIFT_THINNING_M)
+        return build_plan(assignment, self.wp_radius_m, tol)
 
     # ----------------------------------------------------------------- drift
     def _monitor(self, assignment: Assignment) -> DriftMonitor | None:
@@ -515,7 +527,7 @@ class Agent:
         """Sail the derived assignment from now on: save, upload in AUTO, point the autopilot at it."""
         t0 = time.monotonic()
         a = decision.assignment
-        plan = build_plan(a, self.wp_radius_m)
+        plan = self._thin(a)
         with self._lock:
             self._tracking = False
             self.assignment, self.plan = a, plan

@@ -25,7 +25,7 @@ from sitl.simulator import SimConfig, Simulator
 pytestmark = pytest.mark.hil
 SPEEDUP = 20.0
 T_FAULT_S = 60.0
-WP_RADIUS_M = 1.0
+WP_RADIUS_M = 2.0  # the autopilot default: the agent thins turns to 1 m itself while drift detection is on
 
 
 def drift_run(
