@@ -19,16 +19,19 @@ the tour search's seed: the same seed and budgets give the same routes.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .fleet_costs import FleetCosts, Visit
 from .tour import TourParams
 
 _EPS_M = 1e-6
+_NEAR = 24  # gaps (or runs) of another route tried per run of the longest route
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,19 @@ def _gaps(fc: FleetCosts, b: int, visits: list[Visit]) -> tuple[np.ndarray, np.n
     return p, q, fc.cost(b, p, q)
 
 
+def _near(fc: FleetCosts, b: int, gp: np.ndarray, o: int, points: np.ndarray) -> np.ndarray:
+    """For each node in ``points`` (of route ``b``), the indices of the ``_NEAR`` closest gaps of route ``o``.
+
+    A run moves only to a gap near it: far gaps cost long transits and never win, and scanning
+    every gap of every route made one search step cost n²/k Dubins lengths.
+    """
+    if len(gp) <= _NEAR:
+        return np.broadcast_to(np.arange(len(gp)), (len(points), len(gp)))
+    tree = cKDTree(fc.ends[o].entry[gp, :2])
+    _, idx = tree.query(fc.ends[b].entry[points, :2], k=_NEAR)
+    return np.asarray(idx)
+
+
 def _best_relocate(
     fc: FleetCosts,
     routes: list[list[Visit]],
@@ -121,6 +137,7 @@ def _best_relocate(
     L: int,
     p: MinMaxParams,
     tabu: set[tuple[object, ...]],
+    t_end: float = math.inf,
 ) -> _Move | None:
     best: _Move | None = None
     others = [o for o in range(len(routes)) if o != L]
@@ -129,14 +146,18 @@ def _best_relocate(
         saved, a, z, internal = _removal(fc, L, routes[L], run)
         new_l = costs[L] - saved
         for o in others:
+            if time.perf_counter() > t_end:
+                return best
             gp, gq, gc = _gaps(fc, o, routes[o])
-            fwd = fc.cost(o, gp[:, None], a[None, :]) + fc.cost(o, z[None, :], gq[:, None])
-            rev = fc.cost(o, gp[:, None], z[None, :]) + fc.cost(o, a[None, :], gq[:, None])
+            idx = _near(fc, L, gp, o, a)  # (runs, near gaps)
+            fwd = fc.cost(o, gp[idx], a[:, None]) + fc.cost(o, z[:, None], gq[idx])
+            rev = fc.cost(o, gp[idx], z[:, None]) + fc.cost(o, a[:, None], gq[idx])
             for flip, add in ((False, fwd), (True, rev)):
-                new_o = costs[o] + add - gc[:, None] + internal[None, :]
-                est = np.maximum(new_o, new_l[None, :])
-                g, s = np.unravel_index(int(np.argmin(est)), est.shape)
-                mv = _Move(float(est[g, s]), "relocate", o, int(s), run, int(g), 0, flip, False)
+                new_o = costs[o] + add - gc[idx] + internal[:, None]
+                est = np.maximum(new_o, new_l[:, None])
+                s_, j = np.unravel_index(int(np.argmin(est)), est.shape)
+                g = int(idx[s_, j])
+                mv = _Move(float(est[s_, j]), "relocate", o, int(s_), run, g, 0, flip, False)
                 if (
                     mv.est_max < costs[L] - _EPS_M
                     and (best is None or mv.est_max < best.est_max)
@@ -153,9 +174,12 @@ def _best_swap(
     L: int,
     p: MinMaxParams,
     tabu: set[tuple[object, ...]],
+    t_end: float = math.inf,
 ) -> _Move | None:
     best: _Move | None = None
     for o in (o for o in range(len(routes)) if o != L and routes[o]):
+        if time.perf_counter() > t_end:
+            return best
         for run in range(1, min(p.max_swap, len(routes[L])) + 1):
             sv_l, a_l, z_l, in_l = _removal(fc, L, routes[L], run)
             nl = _nodes(fc, routes[L])
@@ -166,31 +190,34 @@ def _best_swap(
                 no = _nodes(fc, routes[o])
                 s_o = np.arange(len(sv_o))
                 po, qo = no[2 * s_o], no[2 * (s_o + run_o - 1) + 3]
-                # route L loses its run (s_l) and gets the run of o (s_o) in its place; and back
+                # route L loses its run (s_l) and gets the run of o (s_o) in its place; and back;
+                # only runs of o near the run of L are tried (see _near)
+                idx = _near(fc, L, a_o, o, a_l)  # (runs of L, near runs of o)
                 cut_l = costs[L] - sv_l[:, None]
                 join_l = fc.cost(L, pl, ql)[:, None]
-                ins_l_f = fc.cost(L, pl[:, None], a_o[None, :]) + fc.cost(L, z_o[None, :], ql[:, None])
-                ins_l_r = fc.cost(L, pl[:, None], z_o[None, :]) + fc.cost(L, a_o[None, :], ql[:, None])
-                join_o = fc.cost(o, po, qo)[None, :]
-                ins_o_f = fc.cost(o, po[None, :], a_l[:, None]) + fc.cost(o, z_l[:, None], qo[None, :])
-                ins_o_r = fc.cost(o, po[None, :], z_l[:, None]) + fc.cost(o, a_l[:, None], qo[None, :])
+                ins_l_f = fc.cost(L, pl[:, None], a_o[idx]) + fc.cost(L, z_o[idx], ql[:, None])
+                ins_l_r = fc.cost(L, pl[:, None], z_o[idx]) + fc.cost(L, a_o[idx], ql[:, None])
+                join_o = fc.cost(o, po, qo)[idx]
+                ins_o_f = fc.cost(o, po[idx], a_l[:, None]) + fc.cost(o, z_l[:, None], qo[idx])
+                ins_o_r = fc.cost(o, po[idx], z_l[:, None]) + fc.cost(o, a_l[:, None], qo[idx])
                 fl = np.minimum(ins_l_f, ins_l_r)
                 fo = np.minimum(ins_o_f, ins_o_r)
-                new_l = cut_l - join_l + fl + in_o[None, :]
-                new_o = costs[o] - sv_o[None, :] - join_o + fo + in_l[:, None]
+                new_l = cut_l - join_l + fl + in_o[idx]
+                new_o = costs[o] - sv_o[idx] - join_o + fo + in_l[:, None]
                 # adjacent positions in one route never overlap here: the runs are in two routes
                 est = np.maximum(new_l, new_o)
-                i, j = np.unravel_index(int(np.argmin(est)), est.shape)
+                i, jj = np.unravel_index(int(np.argmin(est)), est.shape)
+                j = int(idx[i, jj])
                 mv = _Move(
-                    float(est[i, j]),
+                    float(est[i, jj]),
                     "swap",
                     o,
                     int(i),
                     run,
-                    int(j),
+                    j,
                     run_o,
-                    bool(ins_o_r[i, j] < ins_o_f[i, j]),
-                    bool(ins_l_r[i, j] < ins_l_f[i, j]),
+                    bool(ins_o_r[i, jj] < ins_o_f[i, jj]),
+                    bool(ins_l_r[i, jj] < ins_l_f[i, jj]),
                 )
                 if (
                     mv.est_max < costs[L] - _EPS_M
@@ -255,8 +282,8 @@ def minmax_search(
         cands = [
             m
             for m in (
-                _best_relocate(fc, routes, costs, L, params, tabu),
-                _best_swap(fc, routes, costs, L, params, tabu),
+                _best_relocate(fc, routes, costs, L, params, tabu, t_end),
+                _best_swap(fc, routes, costs, L, params, tabu, t_end),
             )
             if m
         ]
