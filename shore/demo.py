@@ -219,7 +219,7 @@ class Sitl:
 
     def _read(self, n: int) -> list[str]:
         assert self.proc.stdout is not None
-        out = []
+        out: list[str] = []
         while len(out) < n:
             line = self.proc.stdout.readline()
             if not line:
@@ -607,10 +607,10 @@ def run_demo(p: DemoParams) -> int:
         sitl = Sitl(p, homes, _free_udp_run(len(boats)), out / "sitl.log")
         shore = _open_shore(ep, key, out / "shore_state", fleet_log)
         for i, boat in enumerate(boats):
-            b = sitl.boats[i]
-            mav = "udpout:" + b["mavlink"].removeprefix("udpin:")
+            info = sitl.boats[i]
+            mav = "udpout:" + info["mavlink"].removeprefix("udpin:")
             nav = str(Path(p.navigable or area_path).resolve())
-            agents[boat] = AgentProc(boat, out, p, mav, b["sonar"], ep, out / "keys" / "shore.pub", nav)
+            agents[boat] = AgentProc(boat, out, p, mav, info["sonar"], ep, out / "keys" / "shore.pub", nav)
             agents[boat].start()
         view.say(
             f"demo: sitl pid {sitl.proc.pid}, agents {', '.join(str(a.proc.pid) for a in agents.values() if a.proc)}; waiting for the boats"

@@ -68,13 +68,18 @@ def _km(m: float) -> str:
 def paper_table(doc: Mapping[str, Any], planned_max_m: float) -> str:
     """The paper-style table (Table II): max distance per boat vs the ideal, planned and sailed."""
     k, ideal = doc["inputs"]["fleet"], doc["ideal_m"]
-    ratio = lambda m: f"{m / ideal:.3f}" if ideal > 0 else "-"
+
+    def ratio(m: float) -> str:
+        return f"{m / ideal:.3f}" if ideal > 0 else "-"
+
     return "\n".join(
         [
             "| k | ideal (km) | max planned (km) | planned / ideal | max sailed (km) | sailed / ideal |",
             "|---|---|---|---|---|---|",
-            (f"| {k} | {_km(ideal)} | {_km(planned_max_m)} | {ratio(planned_max_m)} | "
-            f"{_km(doc['max_m'])} | {ratio(doc['max_m'])} |"),
+            (
+                f"| {k} | {_km(ideal)} | {_km(planned_max_m)} | {ratio(planned_max_m)} | "
+                f"{_km(doc['max_m'])} | {ratio(doc['max_m'])} |"
+            ),
         ]
     )
 
@@ -106,9 +111,11 @@ def write_report(
     md = [
         "# Flotilla demo report",
         "",
-        (f"Area `{i['area']}`, {i['fleet']} boats, footprint {i['footprint_m']:g} m, turning radius "
-        f"{i['turning_radius_m']:g} m, speed-up ×{i['speedup']:g}. Coverage of the area by the sailed "
-        f"tracks (within s/2): **{100 * doc['coverage']:.2f} %**."),
+        (
+            f"Area `{i['area']}`, {i['fleet']} boats, footprint {i['footprint_m']:g} m, turning radius "
+            f"{i['turning_radius_m']:g} m, speed-up ×{i['speedup']:g}. Coverage of the area by the sailed "
+            f"tracks (within s/2): **{100 * doc['coverage']:.2f} %**."
+        ),
         "",
         "## Paper-style table (max distance per boat vs ideal, as Table II of Karapetyan et al. 2018)",
         "",

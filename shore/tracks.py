@@ -134,12 +134,12 @@ def plot_tracks(
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, route in enumerate(plan.routes):
         c = colours[i % len(colours)]
-        xy = route.polyline()
-        ax.plot(xy[:, 0], xy[:, 1], color=c, lw=0.6, ls="--", alpha=0.7, zorder=3)
-        tr = tracks_xy.get(route.boat)
-        if tr is not None and len(tr) > 1:
-            ax.plot(tr[:, 0], tr[:, 1], color=c, lw=1.2, zorder=4, label=f"{route.boat} sailed")
-            ax.plot(tr[0, 0], tr[0, 1], "o", color=c, ms=6, zorder=5)
+        line = route.polyline()
+        ax.plot(line[:, 0], line[:, 1], color=c, lw=0.6, ls="--", alpha=0.7, zorder=3)
+        sailed = tracks_xy.get(str(route.boat))
+        if sailed is not None and len(sailed) > 1:
+            ax.plot(sailed[:, 0], sailed[:, 1], color=c, lw=1.2, zorder=4, label=f"{route.boat} sailed")
+            ax.plot(sailed[0, 0], sailed[0, 1], "o", color=c, ms=6, zorder=5)
     ax.plot([], [], color="grey", lw=0.6, ls="--", label="planned")
     ax.fill([], [], color="#d62728", alpha=0.55, label="not covered")
     ax.set_aspect("equal")
