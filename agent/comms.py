@@ -126,7 +126,10 @@ class CommsConfig:
             geofence=str(z.geofence) if z.geofence else None,
             min_turning_radius_m=float(config.turning_radius_m),
             telemetry_hz=float(config.telemetry.rate_hz),
+            lease_ms=int(getattr(z, "lease_ms", 3000)),
         )
+        if getattr(z, "root_ca", None) is not None:
+            kw["tls"] = TlsOptions(str(z.root_ca), str(z.certificate), str(z.private_key))
         kw.update(overrides)
         return cls(**kw)
 

@@ -271,6 +271,12 @@ class ZenohConfig(_SelfChecking):
         The shore's public key (PEM or base64 text) that signs assignments, or None.
     geofence
         Absolute path of a GeoJSON geofence, or None.
+    lease_ms
+        Zenoh session lease, milliseconds, default 3000: the shore sees a silent (partitioned) boat
+        gone after about one lease; longer tolerates a lossier radio.
+    root_ca, certificate, private_key
+        PEM files (absolute paths) for Zenoh mutual TLS with the shore router (``tls/HOST:PORT``
+        locators); all three or none. ``shore certs`` makes them.
     """
 
     SECTION: ClassVar[str] = "zenoh."
@@ -278,6 +284,16 @@ class ZenohConfig(_SelfChecking):
     mode: str = _key(_choice("client", "peer"), "client")
     shore_public_key: str | None = _key(_optional(_text), None)
     geofence: Path | None = _key(_optional(_path), None)  # noqa: RUF009 (_key returns a dataclasses.field)
+    lease_ms: int = _key(_int(500, 600_000), 3000)
+    root_ca: Path | None = _key(_optional(_path), None)  # noqa: RUF009
+    certificate: Path | None = _key(_optional(_path), None)  # noqa: RUF009
+    private_key: Path | None = _key(_optional(_path), None)  # noqa: RUF009
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        given = [name for name in ("root_ca", "certificate", "private_key") if getattr(self, name) is not None]
+        if given and len(given) != 3:
+            raise ConfigError(f"Expected zenoh.root_ca, zenoh.certificate and zenoh.private_key together, got only {', '.join(given)}.")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -172,3 +172,25 @@ def test_drift_table_defaults_match_drift_config() -> None:
     assert cfg.drift.rules().max_radius_m == 12.0 and not cfg.drift.enabled
     with pytest.raises(ConfigError, match="margin"):
         AgentConfig.from_dict({**base, "drift": {"margin": 0.5}})
+
+
+def test_zenoh_lease_and_mutual_tls_reach_the_comms(tmp_path: Path) -> None:
+    """[zenoh] lease_ms and the three TLS files go into the boat's comms settings; two of three are refused."""
+    from agent.comms import CommsConfig
+
+    pem = {}
+    for name in ("ca", "boat1", "boat1_key"):
+        pem[name] = tmp_path / f"{name}.pem"
+        pem[name].write_text("-----BEGIN CERTIFICATE-----\n")
+    body = MINIMAL + (
+        f'\n[zenoh]\nconnect = ["tls/127.0.0.1:7447"]\nshore_public_key = "{tmp_path / "shore.pub"}"\n'
+        f'lease_ms = 2000\nroot_ca = "{pem["ca"]}"\ncertificate = "{pem["boat1"]}"\nprivate_key = "{pem["boat1_key"]}"\n'
+    )
+    path = tmp_path / "agent.toml"
+    path.write_text(body)
+    comms = CommsConfig.from_agent_config(AgentConfig.from_file(path))
+    assert comms.lease_ms == 2000
+    assert comms.tls is not None and comms.tls.root_ca == str(pem["ca"]) and comms.tls.mtls
+    path.write_text(body.replace(f'private_key = "{pem["boat1_key"]}"\n', ""))
+    with pytest.raises(ConfigError, match="together"):
+        AgentConfig.from_file(path)
