@@ -41,6 +41,8 @@ from typing import Any
 
 import numpy as np
 
+from common.exceptions import ReplanFailed  # noqa: F401 (part of this module's tree; the shore raises it too)
+
 from .exceptions import AgentError
 from .tracking import PassReport, TurnReport
 
@@ -57,8 +59,8 @@ class ReplanRefused(DriftError):
     """A replan was asked for within ``replan_interval_s`` of the previous one."""
 
 
-class ReplanFailed(DriftError):
-    """No route over the remaining passes obeys the plan contract."""
+# ReplanFailed (no route over the remaining passes obeys the plan contract) is common's: the shore's
+# rebalance raises it too.
 
 
 @dataclass(frozen=True)

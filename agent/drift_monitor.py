@@ -24,15 +24,16 @@ from typing import Any
 import numpy as np
 from shapely.geometry import MultiPolygon, Polygon, box, shape
 
-from common.assignment import SCHEMA, AssignedPass, Assignment, RouteSegment, StartPose
+from common.assignment import Assignment
 from common.frame import LocalFrame
 from common.plan import PlanParams
-from common.route import Route
-from common.types import Boat, Pass, Pose, heading_to_compass
+from common.types import Boat, Pose
 
 from .drift import DriftDetector, RadiusBeyondLimit, ReplanFailed, ReplanRefused
 from .estimator import Estimator, sample_from_mavlink
-from .replan import Replanner, area_from_navigable, passes_from_assignment
+from common.replan import area_from_navigable, assignment_from_route, passes_from_assignment
+
+from .replan import Replanner
 from .tracking import PassReport, Tracker, TrackingConfig, legs_from_assignment
 
 log = logging.getLogger(__name__)
@@ -69,39 +70,6 @@ def navigable_lonlat(settings: Any, assignment: Assignment) -> tuple[Polygon | M
     m = settings.box_margin_m
     local = box(float(x.min()) - m, float(y.min()) - m, float(x.max()) + m, float(y.max()) + m)
     return frame.to_lonlat(local), f"box of {m:.0f} m around the route"
-
-
-def assignment_from_route(
-    old: Assignment, route: Route, passes: dict[int, Pass], frame: LocalFrame, radius_m: float
-) -> Assignment:
-    """The assignment that sails ``route`` (from the replan pose) with ``old``'s identity and limits."""
-
-    def lonlat(points: np.ndarray) -> list[tuple[float, float]]:
-        lon, lat = frame.to_lonlat_xy(points[:, 0], points[:, 1])
-        return [(float(a), float(b)) for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
-
-    pts: list[np.ndarray] = []
-    segments: list[RouteSegment] = []
-    for seg in route.segments:
-        p = seg.points
-        if pts and len(p) and np.allclose(pts[-1], p[0], atol=1e-6):
-            first, p = len(pts) - 1, p[1:]
-        else:
-            first = len(pts)
-        pts.extend(p)
-        segments.append(RouteSegment(seg.kind.value, first, len(pts) - 1, seg.pass_id))
-    assigned = [
-        AssignedPass(
-            pid, k, passes[pid].kind.value, lonlat(passes[pid].points[::-1] if rev else passes[pid].points)
-        )
-        for k, (pid, rev) in enumerate(route.visits)
-    ]
-    slon, slat = frame.to_lonlat_xy(np.array([route.start.x]), np.array([route.start.y]))
-    start = StartPose(float(slon[0]), float(slat[0]), heading_to_compass(route.start.heading) % 360.0)
-    return Assignment(
-        SCHEMA, old.fleet, old.boat, old.version, old.issued_at, old.expires_at, old.footprint_m,
-        radius_m, old.speed_mps, start, lonlat(np.asarray(pts)), segments, assigned, old.geofence,
-    )  # fmt: skip
 
 
 class DriftMonitor:

@@ -36,35 +36,9 @@ from common.protocol import ROOT, VERSION, key
 
 log = logging.getLogger(__name__)
 
-CHUNK_BYTES = 256 * 1024
-MAX_CHUNK_BYTES = 4 * 1024 * 1024
-NAME = re.compile(r"^(sonar|nmea)-(\d{8})(-\d{1,4})?\.(csv|log)$")
+from common.sonar_logs import CHUNK_BYTES, MAX_CHUNK_BYTES, NAME, BadRequest, LogFile, check_name  # noqa: F401
+
 _READ = 1024 * 1024
-
-
-class BadRequest(ValueError):
-    """A request the log server refuses (the message is the reply_err reason)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class LogFile:
-    """One served file: ``complete`` bytes (up to the last newline) of ``size`` on disk."""
-
-    name: str
-    day: str
-    size: int
-    complete: int
-    sha256: str
-
-
-def check_name(name: str) -> str:
-    """``name`` if it is a log file name (no path parts); raises BadRequest otherwise."""
-    if "/" in name or "\\" in name or name in ("..", ".") or name.startswith("."):
-        raise BadRequest(f"refused: path traversal in {name!r}")
-    m = NAME.match(name)
-    if not m or (m.group(1) == "sonar") != (m.group(4) == "csv"):
-        raise BadRequest(f"unknown file {name!r}: expected sonar-YYYYMMDD[-N].csv or nmea-YYYYMMDD[-N].log")
-    return name
 
 
 def complete_length(stream: Any, size: int) -> int:

@@ -376,11 +376,22 @@ class Agent:
         if is_last_window(plan, m) and seq >= m.last_seq:
             self._passed(m.last_seq)
             self._save(finished=True)
-            self._rtl_pending = self.state.replans > 0  # a replanned route ends where it was replanned
+            # a replanned route ends where it was replanned, a rebalanced one where the boat was then:
+            # anything not ending at its start pose goes home by RTL
+            self._rtl_pending = self.state.replans > 0 or not self._route_ends_home()
             self._event(
                 "finished", passes_done=self.state.passes_done, version=self.state.version,
                 rtl=self._rtl_pending,
             )  # fmt: skip
+
+    def _route_ends_home(self) -> bool:
+        a = self.assignment
+        if a is None or not a.route:
+            return True
+        lon, lat = a.route[-1]
+        dy = (lat - a.start.lat) * 111_320.0
+        dx = (lon - a.start.lon) * 111_320.0 * math.cos(math.radians(a.start.lat))
+        return math.hypot(dx, dy) <= max(self.wp_radius_m, a.turning_radius_m)
 
     # ----------------------------------------------------------------- main loop
     def run(self, stop: threading.Event) -> None:

@@ -8,6 +8,7 @@ Exception tree (the shore CLI and the agent each catch ``FlotillaError`` once)::
     │   ├── StartPoseError               a start pose on land or unreachable by water
     │   └── AssignmentError              an assignment message that does not decode or validate
     └── PlanningError (RuntimeError)     the planner could not produce a valid plan
+        └── ReplanFailed                 no route over the remaining passes obeys the plan contract
 """
 
 
@@ -33,3 +34,7 @@ class PlanningError(FlotillaError, RuntimeError):
 
 class AssignmentError(InputError):
     """An assignment message that does not decode or breaks its schema (names the field)."""
+
+
+class ReplanFailed(PlanningError):
+    """No route over the remaining passes obeys the plan contract (on-board replan or rebalance)."""

@@ -188,9 +188,9 @@ def _payloads(args: argparse.Namespace, cfg: Any, boats: list[Any]) -> dict[str,
     now = time.time()
     fence = None
     if args.geofence:
-        from agent.comms import load_geofence
+        from common.geo import load_polygon
 
-        g = load_geofence(args.geofence)
+        g = load_polygon(args.geofence)
         polys = list(getattr(g, "geoms", [g]))
         fence = [[(float(x), float(y)) for x, y in p.exterior.coords[:-1]] for p in polys]
     if args.plan:
@@ -382,9 +382,9 @@ def _export(args: argparse.Namespace) -> int:
 
     pf = read_plan(args.plan)
     if args.geofence:
-        from agent.comms import load_geofence
+        from common.geo import load_polygon
 
-        g = load_geofence(args.geofence)
+        g = load_polygon(args.geofence)
         fence = [[(float(x), float(y)) for x, y in p.exterior.coords[:-1]] for p in getattr(g, "geoms", [g])]
     else:
         fence = area_fence(args.plan)

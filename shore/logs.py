@@ -33,8 +33,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from agent.log_server import CHUNK_BYTES, check_name
 from common.exceptions import FlotillaError
+from common.sonar_logs import CHUNK_BYTES, check_name
 from common.protocol import ROOT, key
 
 log = logging.getLogger(__name__)

@@ -86,8 +86,8 @@ def rebalance(
     ValueError
         If a boat's pass id is not in ``passes``, or a pass is held by two boats.
     """
-    from agent.drift import ReplanFailed
-    from agent.replan import replan_route
+    from common.exceptions import ReplanFailed
+    from common.replan import replan_route
 
     held = [pid for b in boats for pid in b.passes]
     if len(held) != len(set(held)):
@@ -180,7 +180,7 @@ def fleet_inputs(
     """Build the rebalance inputs from the signed assignments and the boats' ``BoatState``s."""
     from shapely.geometry import MultiPoint, Polygon
 
-    from agent.replan import area_from_navigable, passes_from_assignment
+    from common.replan import area_from_navigable, passes_from_assignment
 
     first = next(iter(assignments.values()))
     frame = LocalFrame(first.start.lon, first.start.lat)
@@ -222,7 +222,7 @@ def new_assignments(
     now: float | None = None,
 ) -> dict[str, tuple[int, bytes]]:
     """Assignment payloads (version + 1) for every boat that still has passes after ``result``."""
-    from agent.drift_monitor import assignment_from_route
+    from common.replan import assignment_from_route
 
     issued = time.time() if now is None else now
     radius = {b.boat: b.radius_m for b in boats}

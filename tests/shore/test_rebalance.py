@@ -17,7 +17,7 @@ import pytest
 import zenoh
 from shapely.geometry import box
 
-from agent.replan import check_contract
+from common.replan import check_contract
 from common import assignment as am
 from common import protocol as proto
 from common import signing

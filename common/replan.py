@@ -1,0 +1,175 @@
+"""Replanning the passes left: the shore planner's stages on a subset of passes, from a given pose.
+
+Both the boat (after controller drift, with a larger radius) and the shore (``shore rebalance``)
+re-plan the remaining passes of assignments; this module holds what they share: passes and water
+from an assignment, the tour from a pose, the plan contract check, and the assignment that sails
+the new route.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from shapely.geometry import LineString, MultiPolygon, Polygon
+
+from . import assemble, tour_water
+from .assignment import SCHEMA, AssignedPass, Assignment, RouteSegment, StartPose
+from .exceptions import FlotillaError, ReplanFailed
+from .frame import LocalFrame
+from .plan import PlanParams
+from .route import Route, SegmentKind
+from .types import Area, Boat, Pass, PassKind, Pose, heading_to_compass
+
+
+def passes_from_assignment(assignment: Any, frame: LocalFrame) -> list[Pass]:
+    """The assignment's passes as ``common.types.Pass`` in ``frame``, in the assigned sailing direction."""
+    out = []
+    for p in assignment.ordered_passes():
+        ll = np.asarray(p.points, dtype=float)
+        x, y = frame.to_local_xy(ll[:, 0], ll[:, 1])
+        out.append(Pass(p.id, np.column_stack([x, y]), PassKind(p.kind)))
+    return out
+
+
+def area_from_navigable(navigable_lonlat: Polygon | MultiPolygon, frame: LocalFrame) -> Area:
+    """An ``Area`` for replanning when the boat knows only the navigable water (lon/lat), e.g. its geofence."""
+    nav = frame.to_local(navigable_lonlat)
+    return Area(nav, nav, frame, shore_mode=False)
+
+
+def _resample(xy: np.ndarray, step: float) -> np.ndarray:
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] == 0:
+        return xy[:1]
+    t = np.arange(0.0, s[-1], step)
+    return np.column_stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])])
+
+
+def min_radius(xy: np.ndarray, r: float, k: int = 3) -> float:
+    """Smallest circumradius of resampled triplets (i-k, i, i+k), spacing r/10 (verify_plan.py's rule)."""
+    p = _resample(np.asarray(xy, dtype=float), r / 10.0)
+    if len(p) < 2 * k + 1:
+        return math.inf
+    a, b, c = p[: -2 * k], p[k:-k], p[2 * k :]
+    ab, bc, ca = np.hypot(*(b - a).T), np.hypot(*(c - b).T), np.hypot(*(a - c).T)
+    cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rad = ab * bc * ca / (2 * cross)
+    rad = rad[np.isfinite(rad)]
+    return float(rad.min()) if len(rad) else math.inf
+
+
+def check_contract(
+    route: Route, area: Area, radius_m: float, max_outside_m: float = 0.5, min_radius_frac: float = 0.9
+) -> tuple[float, float]:
+    """Check the plan contract; return ``(outside_m, min_radius_m)``.
+
+    The whole route is checked for curvature as ``verify_plan.py`` does, except curved (headland)
+    passes, which follow the shore as laid out for the old radius; those are checked at their joints.
+
+    Raises
+    ------
+    ReplanFailed
+        If the route leaves the navigable water by more than ``max_outside_m`` or turns tighter than
+        ``min_radius_frac`` x ``radius_m``.
+    """
+    line = LineString(route.polyline())
+    outside = float(line.difference(area.navigable).length) if not area.navigable.contains(line) else 0.0
+    far = 0.0
+    if outside > 0:
+        far = float(line.difference(area.navigable.buffer(max_outside_m)).length)
+    if far > 0:
+        raise ReplanFailed(
+            f"the replanned route leaves the navigable water by more than {max_outside_m} m ({far:.1f} m of it)."
+        )
+    curved = any(s.kind == SegmentKind.SWATH and len(s.points) > 2 for s in route.segments)
+    runs: list[np.ndarray] = []
+    if not curved:
+        runs = [route.polyline()]
+    else:
+        for s in route.segments:
+            if s.kind != SegmentKind.SWATH:
+                runs.append(s.points)
+    rmin = min((min_radius(p, radius_m) for p in runs), default=math.inf)
+    if rmin < min_radius_frac * radius_m:
+        raise ReplanFailed(
+            f"the replanned route turns at {rmin:.2f} m, tighter than {min_radius_frac} x {radius_m:.2f} m."
+        )
+    return outside, rmin
+
+
+def replan_route(
+    area: Area, passes: Sequence[Pass], boat: Boat, start: Pose, params: PlanParams | None = None
+) -> Route:
+    """Tour ``passes`` from and back to ``start`` with ``boat``'s radius (the shore planner's stages).
+
+    Raises
+    ------
+    ReplanFailed
+        If there is no pass left, or the planner cannot reach the passes by water.
+    """
+    if not passes:
+        raise ReplanFailed("no pass left to replan.")
+    stage: dict[str, float] = {}
+    try:
+        result = tour_water.solve_in_water(
+            area, boat, list(passes), start, params or PlanParams(), lambda _s: None, stage
+        )
+    except FlotillaError as error:
+        raise ReplanFailed(f"the planner found no route: {error}") from error
+    route = assemble.build_route("replan", start, list(passes), result, boat.turn_radius_m)
+    # the tour's visits index ``passes``; the route names passes by id, as a shore route does
+    visits = tuple((passes[i].id, rev) for i, rev in route.visits)
+    return Route(route.boat, route.start, visits, route.segments)
+
+
+def assignment_from_route(
+    old: Assignment, route: Route, passes: dict[int, Pass], frame: LocalFrame, radius_m: float
+) -> Assignment:
+    """The assignment that sails ``route`` (from the replan pose) with ``old``'s identity and limits."""
+
+    def lonlat(points: np.ndarray) -> list[tuple[float, float]]:
+        lon, lat = frame.to_lonlat_xy(points[:, 0], points[:, 1])
+        return [(float(a), float(b)) for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
+
+    pts: list[np.ndarray] = []
+    segments: list[RouteSegment] = []
+    for seg in route.segments:
+        p = seg.points
+        if pts and len(p) and np.allclose(pts[-1], p[0], atol=1e-6):
+            first, p = len(pts) - 1, p[1:]
+        else:
+            first = len(pts)
+        pts.extend(p)
+        segments.append(RouteSegment(seg.kind.value, first, len(pts) - 1, seg.pass_id))
+    assigned = [
+        AssignedPass(
+            pid, k, passes[pid].kind.value, lonlat(passes[pid].points[::-1] if rev else passes[pid].points)
+        )
+        for k, (pid, rev) in enumerate(route.visits)
+    ]
+    slon, slat = frame.to_lonlat_xy(np.array([route.start.x]), np.array([route.start.y]))
+    start = StartPose(float(slon[0]), float(slat[0]), heading_to_compass(route.start.heading) % 360.0)
+    return Assignment(
+        SCHEMA, old.fleet, old.boat, old.version, old.issued_at, old.expires_at, old.footprint_m,
+        radius_m, old.speed_mps, start, lonlat(np.asarray(pts)), segments, assigned, old.geofence,
+    )  # fmt: skip
+
+
+def route_lonlat(route: Route, frame: LocalFrame) -> list[tuple[str, list[tuple[float, float]], int]]:
+    """The route's segments as ``(kind, [(lon, lat), ...], pass_id)`` (for upload and for ``legs_from_lonlat``)."""
+    out = []
+    for s in route.segments:
+        lon, lat = frame.to_lonlat_xy(s.points[:, 0], s.points[:, 1])
+        out.append(
+            (
+                s.kind.value,
+                [(float(a), float(b)) for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat))],
+                s.pass_id,
+            )
+        )
+    return out
