@@ -269,6 +269,11 @@ def rebalance_once(
     payloads = new_assignments(assignments, result, passes, frame, boats, ttl_s)
     for r in shore.assign(payloads, timeout_s=ack_timeout_s):
         say(f"{r.boat:>10}: v{r.version} " + ("accepted" if r.accepted else f"not accepted: {r.reason}"))
+    # a boat whose passes all went to others would keep sailing its old assignment: send it home
+    for name, route in sorted(result.routes.items()):
+        if route is None and name in assignments:
+            shore.command(name, "abort")
+            say(f"{name:>10}: no passes left, sent home (abort = return to launch)")
     return result
 
 
