@@ -762,6 +762,7 @@ def _act(
             shore = _open_shore(ep, key, out / "shore_state", fleet_log)
     elif f.name == "agent-kill" and boat is not None:
         if action == "start":
+            entry["killed_t"] = time.time()
             agents[boat].kill()
             if f.until_s is None:
                 agents[boat].start()
@@ -995,6 +996,13 @@ def _write_outputs(
         runs = fleet_log.acked_fixes(b)
         record["boats"][b]["acked_sonar_fixes"] = sum(c for _, c in runs)
         record["boats"][b]["acked_sonar_runs"] = runs
+    for f in record["faults"]:  # how long each killed agent was away (simulated s): nothing logged then
+        if "killed_t" in f:
+            boat = f["spec"].split(":")[0]
+            boat = boat if boat.startswith("boat") else f"boat{boat}"
+            with fleet_log.lock:
+                back = [t.t for t in fleet_log.telemetry.get(boat, []) if t.t > f["killed_t"]]
+            f["outage_s"] = round((min(back) - f["killed_t"]) * p.speedup, 1) if back else None
     record["sitl_cmd"] = sitl.cmd if sitl is not None else None
     (out / "demo-log.json").write_text(json.dumps(record, indent=1, default=str), encoding="utf-8")
     return all(b in finished or b in dead for b in boats)

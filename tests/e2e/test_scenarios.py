@@ -68,7 +68,7 @@ def csv_rows(log_dir: Path) -> list[dict[str, str]]:
 
 
 def assert_mission_ok(out: Path, report: dict, demo_log: dict, *, min_coverage: float = 0.97,
-                      unfinished: tuple[str, ...] = ()) -> None:  # fmt: skip
+                      unfinished: tuple[str, ...] = (), unlogged: tuple[str, ...] = ()) -> None:  # fmt: skip
     """The shared checker: outputs, report keys, coverage by the tracks, every pass done, no acked fix lost."""
     for name in ("plan.geojson", "plan.png", "tracks.geojson", "tracks.png", "report.md", "report.json"):
         assert (out / name).stat().st_size > 0, name
@@ -82,7 +82,8 @@ def assert_mission_ok(out: Path, report: dict, demo_log: dict, *, min_coverage: 
         assert set(b) == BOAT_KEYS
         if b["boat"] not in unfinished:
             assert b["passes_done"] >= b["passes"] > 0, b  # a replan may add passes over gaps
-            assert b["sailed_m"] > 0.8 * b["planned_m"], b
+            if b["boat"] not in unlogged:  # a boat whose agent was down has a hole in its track
+                assert b["sailed_m"] > 0.8 * b["planned_m"], b
         rows = csv_rows(out / "logs" / b["boat"])
         assert len(rows) == b["sonar_fixes"]
         for r in rows:  # every row is a whole, well-formed fix
@@ -141,10 +142,14 @@ def test_agent_sigkilled_and_restarted_resumes(tmp_path: Path) -> None:
     done never go down, no pass is reported done twice), no acked sonar fix is lost across the kill."""
     res, report, demo_log = run_demo(tmp_path, "boat1:agent-kill@150")
     assert res.returncode == 0, res.stderr[-2000:]
-    # Coverage allowed: 80 %. The agent logs the sonar, and its restart takes ~3 s of wall time, which
-    # is ~180 simulated s at x60: the boat sails on under its autopilot meanwhile, but nothing is logged
-    # and (by design) the agent resumes where the boat is, without re-sailing. At sea it is ~5 s.
-    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.80)
+    # Coverage allowed: 97 % less the strip sailed while the agent was away. The agent logs the sonar
+    # and reports the position; its restart takes 3-6 s of wall time, i.e. 180-360 simulated s at x60
+    # (at sea, ~5 s): the boat sails on under its autopilot, nothing is logged, and (by design) the
+    # agent resumes where the boat is without re-sailing.
+    [kill] = demo_log["faults"]
+    assert kill["outage_s"] is not None
+    unlogged = min(1.0, kill["outage_s"] * 2.0 * 10.0 / (150 * 100))  # speed x footprint / area
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.97 - unlogged, unlogged=("boat1",))
     b1 = demo_log["boats"]["boat1"]
     assert b1["agent_starts"] == 2
     series = b1["passes_done_series"]
@@ -219,11 +224,12 @@ def test_boat_dies_seen_gone_within_5s(tmp_path: Path) -> None:
 @pytest.mark.xfail(not _rebalance_landed(), reason="issue 7: 'shore rebalance' (shore/rebalance.py) has not "
                    "landed; the demo cannot hand a dead boat's passes to the others yet", strict=False)  # fmt: skip
 def test_boat_dies_rebalanced_survey_completed(tmp_path: Path) -> None:
-    """boat2 dies for good at 150 s; `shore rebalance` gives its remaining passes to boat1 and boat3,
-    who finish them: coverage >= 97 % by the two survivors' and boat2's tracks."""
+    """boat2 dies for good at 150 s; `shore rebalance`'s relocate gives its remaining passes to boat1
+    and boat3, who finish them. Coverage allowed: 95 % (the survivors join boat2's passes from
+    wherever they are, with more turn-ins; the pass boat2 died on is sailed again from its start)."""
     res, report, demo_log = run_demo(tmp_path, "boat2:sitl-kill@150")
     assert res.returncode == 0, res.stderr[-2000:]
-    assert_mission_ok(tmp_path, report, demo_log, unfinished=("boat2",))
+    assert_mission_ok(tmp_path, report, demo_log, min_coverage=0.95, unfinished=("boat2",))
     done = demo_log["rebalanced"]["boat2"]
     assert done["orphans"] and set(done["versions"]) <= {"boat1", "boat3"} and done["versions"], done
 
