@@ -7,7 +7,7 @@ One file (``/etc/flotilla/agent.toml`` by default, documented key by key in ``ag
     [sonar]     device, baud, transducer_offset_m, max_file_mb
     [telemetry] rate_hz, position_rate_hz
     [zenoh]     connect, mode, shore_public_key, geofence   (used by the shore-link issue)
-    [drift]     enabled, navigable, box_margin_m, horizon_s, plan_time_limit_s and the rules of
+    [drift]     enabled, navigable, horizon_s, plan_time_limit_s and the rules of
                 ``agent.drift.DriftConfig`` (same names and defaults)
 
 Required: ``boat_id``, ``fleet_id``, ``turning_radius_m``, ``footprint_m`` and ``mavlink.connection``;
@@ -309,9 +309,7 @@ class DriftSettings(_SelfChecking):
         Watch for drift and replan, default true.
     navigable
         Absolute path of a GeoJSON polygon of the navigable water to replan in; default: the
-        assignment's geofence, else a box ``box_margin_m`` around the assigned route.
-    box_margin_m
-        Margin of that fallback box, metres, default 200.
+        assignment's geofence, else the strip the assigned route sweeps (known water).
     horizon_s
         The new route starts where the boat is predicted this many seconds (autopilot time) after the
         drift verdict, so it is not behind its new start after planning and upload; default 3.
@@ -322,7 +320,6 @@ class DriftSettings(_SelfChecking):
     SECTION: ClassVar[str] = "drift."
     enabled: bool = _key(_bool, True)
     navigable: Path | None = _key(_optional(_path), None)  # noqa: RUF009 (_key returns a dataclasses.field)
-    box_margin_m: float = _key(_float(0.0, 100_000.0, low_open=True), 200.0)
     horizon_s: float = _key(_float(0.0, 600.0), 3.0)
     plan_time_limit_s: float = _key(_float(0.0, 600.0, low_open=True), 2.0)
     radius_margin: float = _key(_float(0.0, 10.0, low_open=True), 0.4)

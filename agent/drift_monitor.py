@@ -10,7 +10,7 @@ from the replan pose, the passes left in their new order). A radius beyond ``max
 with the shore unreachable.
 
 Navigable water for replanning, first found of: the ``[drift] navigable`` GeoJSON file, the
-assignment's geofence, or a box ``box_margin_m`` (default 200 m) around the assignment's route.
+assignment's geofence, or the strip the assignment's route sweeps (known water).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from shapely.geometry import MultiPolygon, Polygon, box, shape
+from shapely.geometry import LineString, MultiPolygon, Polygon, shape
 
 from common.assignment import Assignment
 from common.frame import LocalFrame
@@ -64,12 +64,13 @@ def navigable_lonlat(settings: Any, assignment: Assignment) -> tuple[Polygon | M
     if assignment.geofence:
         rings = assignment.geofence
         return Polygon(rings[0], rings[1:]), "geofence"
+    # Known water only: the strip the planned route sweeps (it was planned inside the navigable
+    # water). A box round the route would let a replan cut across islands and headlands.
     frame = LocalFrame(assignment.start.lon, assignment.start.lat)
     ll = np.asarray(assignment.route, dtype=float)
     x, y = frame.to_local_xy(ll[:, 0], ll[:, 1])
-    m = settings.box_margin_m
-    local = box(float(x.min()) - m, float(y.min()) - m, float(x.max()) + m, float(y.max()) + m)
-    return frame.to_lonlat(local), f"box of {m:.0f} m around the route"
+    corridor = LineString(np.column_stack([x, y])).buffer(assignment.footprint_m / 2.0)
+    return frame.to_lonlat(corridor), "the strip the planned route sweeps (no navigable file or geofence)"
 
 
 class DriftMonitor:

@@ -116,14 +116,18 @@ def replan_route(
         raise ReplanFailed("no pass left to replan.")
     stage: dict[str, float] = {}
     try:
-        result = tour_water.solve_in_water(
+        # passes the wider turns can no longer reach are left out (logged): sailing the rest beats
+        # sailing nothing, and their area shows up as a gap in the coverage
+        result, _, dropped = tour_water.solve_reachable(
             area, boat, list(passes), start, params or PlanParams(), lambda _s: None, stage
         )
     except FlotillaError as error:
         raise ReplanFailed(f"the planner found no route: {error}") from error
-    route = assemble.build_route("replan", start, list(passes), result, boat.turn_radius_m)
-    # the tour's visits index ``passes``; the route names passes by id, as a shore route does
-    visits = tuple((passes[i].id, rev) for i, rev in route.visits)
+    lost = {id(p) for p in dropped}
+    kept = [p for p in passes if id(p) not in lost]  # the tour's order of passes, with their own ids
+    route = assemble.build_route("replan", start, kept, result, boat.turn_radius_m)
+    # the tour's visits index ``kept``; the route names passes by id, as a shore route does
+    visits = tuple((kept[i].id, rev) for i, rev in route.visits)
     return Route(route.boat, route.start, visits, route.segments)
 
 

@@ -4,6 +4,8 @@ route in AUTO and completes the survey; a healthy boat never replans."""
 
 from __future__ import annotations
 
+import json
+
 import time
 from pathlib import Path
 from typing import Any
@@ -13,7 +15,7 @@ import numpy as np
 import pytest
 from agent_helpers import Running
 from drift_helpers import FOOTPRINT_M, HOME, RADIUS_M, free_port, survey
-from shapely.geometry import LineString
+from shapely.geometry import LineString, mapping
 
 from agent.config import AgentConfig
 from agent.mission import Agent
@@ -39,6 +41,10 @@ def drift_run(
     fresh SITL with ``faults`` and the ``[drift]`` keys ``drift``, until an event ``until``; return the
     events, the GLOBAL_POSITION_INT track, the coverage of the area within s/2 of it, the wall time."""
     area, plan, _ = survey()
+    # the boat knows its lake (here the open water round the survey) as its replanning area
+    nav = tmp / "navigable.geojson"
+    nav.write_text(json.dumps({"type": "Feature", "properties": {}, "geometry": mapping(area.frame.to_lonlat(area.navigable))}))
+    drift = {"navigable": str(nav), **(drift or {})}
     (a,) = assignments_from_plan(plan, "f1", 1, 3600.0)
     a = msgspec.structs.replace(a, boat="boat1")
     port = free_port()
@@ -59,7 +65,7 @@ def drift_run(
             "log_dir": str(tmp / "log"),
             "turning_radius_m": RADIUS_M,
             "footprint_m": FOOTPRINT_M,
-            "drift": drift or {},
+            "drift": drift,
         }
     )
     agent = Agent(config, wp_radius_m=WP_RADIUS_M)
