@@ -322,7 +322,7 @@ class DriftSettings(_SelfChecking):
     navigable: Path | None = _key(_optional(_path), None)  # noqa: RUF009 (_key returns a dataclasses.field)
     horizon_s: float = _key(_float(0.0, 600.0), 3.0)
     plan_time_limit_s: float = _key(_float(0.0, 600.0, low_open=True), 2.0)
-    radius_margin: float = _key(_float(0.0, 10.0, low_open=True), 0.4)
+    radius_margin: float = _key(_float(0.0, 10.0, low_open=True), 0.6)
     radius_turns: int = _key(_int(1, 100), 2)
     radius_window: int = _key(_int(1, 100), 3)
     xte_share: float = _key(_float(0.0, 10.0, low_open=True), 0.5)

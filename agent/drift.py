@@ -70,7 +70,9 @@ class DriftConfig:
     Attributes
     ----------
     radius_margin
-        Achieved radius > planned x (1 + margin) counts as a bad turn. Default 0.4.
+        Achieved radius > planned x (1 + margin) counts as a bad turn. Default 0.6: healthy SITL boats
+        reach at most +16 % in open water, but up to +40 % or more on sweep-to-sweep turns near a
+        shore in the bundled lake (shore mode); a steering fault of x 2 gives about +100 %.
     radius_turns, radius_window
         Declare when ``radius_turns`` of the last ``radius_window`` measured turns are bad. 2 of 3.
     xte_share, xte_stretch_m
@@ -87,7 +89,7 @@ class DriftConfig:
         At most one replan per interval, seconds. 120 s.
     """
 
-    radius_margin: float = 0.4
+    radius_margin: float = 0.6
     radius_turns: int = 2
     radius_window: int = 3
     xte_share: float = 0.5

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,8 @@ from .replan import Replanner
 from .tracking import PassReport, Tracker, TrackingConfig, legs_from_assignment
 
 log = logging.getLogger(__name__)
+
+_WALL_RETRY_S = 5.0  # least wall time between two failed replans
 
 
 @dataclass(frozen=True)
@@ -104,8 +107,20 @@ class DriftMonitor:
         self.attitude: Any = None
         self.t_last_check = -1e18
         self.t_retry = -1e18
+        self.wall_retry = -1e18
         self.verdicts = 0
         log.info("drift monitor on v%d: navigable water from %s", assignment.version, self.navigable_source)
+
+    def _clean_turns(self) -> list[Any]:
+        """Turns between two straight sweep passes: the only ones whose achieved radius says anything
+        about the controller. Turns into or out of a contour (headland) pass or a transit round land
+        follow a polygon of waypoints near the shore, and a healthy boat takes them wide."""
+        legs = self.tracker.legs
+
+        def sweep(j: int) -> bool:
+            return 0 <= j < len(legs) and legs[j].kind == "swath" and len(legs[j].points) == 2
+
+        return [tr for tr in self.tracker.turn_reports() if sweep(tr.leg - 1) and sweep(tr.leg + 1)]
 
     def _tracker(self, assignment: Assignment) -> Tracker:
         legs = legs_from_assignment(assignment, self.frame)
@@ -132,10 +147,10 @@ class DriftMonitor:
         if self.detector is None or self.estimator.t is None:
             return None
         t = self.estimator.t
-        if t - self.t_last_check < 1.0 or t < self.t_retry:
+        if t - self.t_last_check < 1.0 or t < self.t_retry or time.monotonic() < self.wall_retry:
             return None
         self.t_last_check = t
-        verdict = self.detector.check(self.tracker.turn_reports(), self.tracker.pass_reports(), t)
+        verdict = self.detector.check(self._clean_turns(), self.tracker.pass_reports(), t)
         if not verdict.drift:
             return None
         self.verdicts += 1
@@ -153,6 +168,9 @@ class DriftMonitor:
         except ReplanFailed as error:
             log.error("drift (%s) but the replan failed: %s; keeping the route", verdict.reason, error)
             self.t_retry = t + self.rules.replan_interval_s
+            # and in wall time too: a failed replan holds the main loop, and under a simulator's
+            # speed-up the autopilot clock alone would let it retry many times a second
+            self.wall_retry = time.monotonic() + _WALL_RETRY_S
             return None
         new = assignment_from_route(
             self.assignment, result.route, self.passes, self.frame, result.new_radius_m
