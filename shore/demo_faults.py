@@ -117,14 +117,8 @@ def parse_fault(spec: str, n_boats: int) -> DemoFault:
             raise FaultSpecError(
                 f"fault {spec!r}: {'reboot takes no =ARGS' if args else name + ' needs =ARGS'}"
             )
-        from sitl.exceptions import SitlError
-        from sitl.faults import parse_fault as sitl_parse
-
-        try:
-            body = name + (f"={args}" if args else "")
-            sitl_parse(f"{boat}:{body}" if boat else body)
-        except (ValueError, SitlError) as error:
-            raise FaultSpecError(f"fault {spec!r}: {error}") from None
+        body = name + (f"={args}" if args else "")
+        _check_with_sitl(spec, f"{boat}:{body}" if boat else body)
         return DemoFault(name, boat, args, at, until, spec)
     if name in FLEET_FAULTS:
         if boat is None or args:
@@ -139,3 +133,19 @@ def parse_fault(spec: str, n_boats: int) -> DemoFault:
 
 
 __all__ = ["DemoFault", "FaultSpecError", "parse_fault"]
+
+
+def _check_with_sitl(spec: str, sitl_spec: str) -> None:
+    """Ask the simulator's own parser (``sitl check-fault``) about a SITL fault's arguments.
+
+    The simulator is a separate world reached only through its process: the demo never imports it.
+    """
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "sitl.cli", "check-fault", sitl_spec], capture_output=True, text=True, timeout=30
+    )
+    if res.returncode != 0:
+        reason = (res.stderr.strip().splitlines() or ["rejected by sitl"])[-1]
+        raise FaultSpecError(f"fault {spec!r}: {reason}")

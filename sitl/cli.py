@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sitl", description="Simulated ArduPilot Rover boats over MAVLink, with NMEA sonar."
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    check = sub.add_parser("check-fault", help="check fault specs (exit 0, or 2 naming the first bad one)")
+    check.add_argument("specs", nargs="+", metavar="SPEC", help="[BOAT:]NAME[=ARGS][@T]")
     run = sub.add_parser("run", help="start simulated boats")
     run.add_argument("--boats", type=_bounded(int, 1, 50, "boats"), default=1, help="number of boats")
     run.add_argument(
@@ -167,6 +169,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code (2 for bad input, 1 for other failures)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command == "check-fault":
+        from .faults import parse_fault
+
+        for spec in args.specs:
+            try:
+                parse_fault(spec)
+            except (SitlError, ValueError) as error:
+                print(f"{type(error).__name__}: {error}", file=sys.stderr)
+                return 2
+        return 0
     logging.basicConfig(
         level=args.log_level,
         stream=sys.stderr,
