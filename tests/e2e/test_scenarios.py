@@ -24,7 +24,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BOX = Path(__file__).with_name("box_150x100.geojson")
-LAKE = Path("/work/shared/lakes/sissabagama_clip_1km.geojson")
+LAKE = ROOT.parent / "shared" / "lakes" / "sissabagama_clip_1km.geojson"
 pytestmark = [
     pytest.mark.e2e,
     pytest.mark.timeout(240),
@@ -33,16 +33,6 @@ pytestmark = [
 REPORT_KEYS = {"inputs", "coverage", "max_m", "ideal_m", "bathymetry_origin", "boats"}
 INPUT_KEYS = {"area", "footprint_m", "turning_radius_m", "speedup", "fleet"}
 BOAT_KEYS = {"boat", "planned_m", "sailed_m", "passes", "passes_done", "replans", "sonar_fixes"}
-
-
-def _rebalance_landed() -> bool:
-    return (ROOT / "shore" / "rebalance.py").exists()
-
-
-def _drift_wired() -> bool:
-    """The agent replans on drift once the agent core raises 'replanned' events (issue 7)."""
-    src = "".join((ROOT / "agent" / f).read_text() for f in ("mission.py", "runner.py"))
-    return "replanned" in src
 
 
 def run_demo(
@@ -106,10 +96,36 @@ def test_demo_without_faults(tmp_path: Path) -> None:
     assert sum(f["properties"]["kind"] == "route" for f in plan["features"]) == 3
     for st in demo_log["shore_status"]:
         assert st["alive"] and st["telemetry"]["passes_done"] == st["telemetry"]["passes_total"] > 0
+    check_depth_map(tmp_path, report)
 
 
-@pytest.mark.xfail(not _drift_wired(), reason="issue 7: the agent core does not yet run the drift detector "
-                   "and on-board replanner (no 'replanned' event)", strict=False)  # fmt: skip
+def check_depth_map(out: Path, report: dict) -> None:
+    """The depth map from the survey's sonar logs (issue 9): on the surveyed box it matches the SITL's
+    bathymetry (RMSE <= 0.3 m); over the rest of the lake, where no boat passed, the GP is less sure."""
+    import numpy as np
+    from shapely.geometry import Point
+
+    from common.frame import LocalFrame
+    from common.geo import load_polygon
+
+    res = subprocess.run([sys.executable, "-m", "shore.cli", "depthmap", str(out / "logs"), "--area", str(LAKE),
+                          "--cell", "10", "-o", str(out / "depth")], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300, check=False)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    with (out / "depth" / "grid.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    lon, lat, depth, std = (np.array([float(r[k]) for r in rows]) for k in ("lon", "lat", "depth_m", "std_m"))
+    e, n = LocalFrame(*report["bathymetry_origin"]).to_local_xy(lon, lat)
+    truth = np.maximum(0.5, 6 + 3 * np.sin(e / 40) * np.cos(n / 55) + 0.01 * e)
+    box = load_polygon(BOX)
+    inside = np.array([box.contains(Point(x, y)) for x, y in zip(lon, lat)])
+    far = np.array([box.distance(Point(x, y)) * 111_000 > 60 for x, y in zip(lon, lat)])
+    assert inside.sum() > 50 and far.sum() > 50
+    rmse = float(np.sqrt(np.mean((depth[inside] - truth[inside]) ** 2)))
+    assert rmse <= 0.3, rmse
+    assert np.median(std[far]) > 2 * np.median(std[inside]), (np.median(std[far]), np.median(std[inside]))
+
+
 def test_steering_degrades_replan_with_larger_radius(tmp_path: Path) -> None:
     """boat2's steering degrades (true radius x2, dead band) at 60 s: it replans with a larger radius
     and completes its survey; coverage >= 95 % (the wider turns leave some corners)."""
@@ -221,8 +237,6 @@ def test_boat_dies_seen_gone_within_5s(tmp_path: Path) -> None:
     assert b2["passes_done"] < b2["passes"]
 
 
-@pytest.mark.xfail(not _rebalance_landed(), reason="issue 7: 'shore rebalance' (shore/rebalance.py) has not "
-                   "landed; the demo cannot hand a dead boat's passes to the others yet", strict=False)  # fmt: skip
 def test_boat_dies_rebalanced_survey_completed(tmp_path: Path) -> None:
     """boat2 dies for good at 150 s; `shore rebalance`'s relocate gives its remaining passes to boat1
     and boat3, who finish them. Coverage allowed: 95 % (the survivors join boat2's passes from
