@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import threading
 import time
@@ -151,7 +153,11 @@ def test_mission_larger_than_capacity_is_sailed_in_chunks(make_sim, run_agent, t
     the window and sails the 26-item mission in chunks, uploading each next chunk in AUTO without
     stopping; every pass is done."""
     sim = make_sim(mission_capacity=10)
-    agent = Agent(make_config(tmp_path, client_device(sim)))
+    config = make_config(tmp_path, client_device(sim))
+    # drift detection thins turns to 1 m (more items): with a 10-item autopilot each chunk then holds
+    # less than two turns and the switch shows as a slowdown; chunking is what this test is about
+    config = dataclasses.replace(config, drift=dataclasses.replace(config.drift, enabled=False))
+    agent = Agent(config)
     agent.accept(assignment)
     track = Track(sim)
     run = run_agent(agent)
