@@ -8,7 +8,6 @@ logs, no valid rows, bad area) propagate to ``shore.cli.main``, which prints one
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,8 @@ DEPTHMAP_COMMANDS = ("depthmap",)
 
 def add_depthmap_command(sub: Any) -> None:
     """Add ``depthmap`` to ``shore``'s subparsers action."""
+    from .cli import positive_float  # shore.cli registers this command, so import it when it does
+
     p = sub.add_parser(
         "depthmap",
         help="build a Gaussian-process depth map from the boats' sonar logs",
@@ -29,20 +30,10 @@ def add_depthmap_command(sub: Any) -> None:
     )
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder for the map files")
     p.add_argument(
-        "--cell", metavar="M", type=_positive, default=5.0, help="grid cell size, metres (default 5)"
+        "--cell", metavar="M", type=positive_float, default=5.0, help="grid cell size, metres (default 5)"
     )
     p.add_argument("--seed", metavar="N", type=int, default=0, help="seed of the fit's subsample (default 0)")
     p.add_argument("--quiet", action="store_true", help="no summary")
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
 
 
 def run_depthmap(args: argparse.Namespace) -> int:
