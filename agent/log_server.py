@@ -36,23 +36,17 @@ from common.protocol import ROOT, VERSION, key
 
 log = logging.getLogger(__name__)
 
-from common.sonar_logs import CHUNK_BYTES, MAX_CHUNK_BYTES, NAME, BadRequest, LogFile, check_name  # noqa: F401
+from common.sonar_logs import (  # noqa: F401
+    CHUNK_BYTES,
+    MAX_CHUNK_BYTES,
+    NAME,
+    BadRequest,
+    LogFile,
+    check_name,
+    complete_length,
+)
 
 _READ = 1024 * 1024
-
-
-def complete_length(stream: Any, size: int) -> int:
-    """Byte length of ``stream`` up to and including its last newline within ``size`` bytes."""
-    position = size
-    while position > 0:
-        step = min(65536, position)
-        position -= step
-        stream.seek(position)
-        chunk = stream.read(step)
-        newline = chunk.rfind(b"\n")
-        if newline >= 0:
-            return int(position + newline + 1)
-    return 0
 
 
 def _int_param(params: Any, name: str, default: int | None) -> int:

@@ -34,6 +34,8 @@ from typing import Protocol
 
 import serial
 
+from common.sonar_logs import complete_length
+
 from . import nmea
 from .config import AgentConfig
 
@@ -118,18 +120,7 @@ def repair_torn_line(path: Path) -> bool:
         stream.seek(size - 1)
         if stream.read(1) == b"\n":
             return False
-        keep = 0
-        position = size
-        while position > 0:
-            step = min(4096, position)
-            position -= step
-            stream.seek(position)
-            chunk = stream.read(step)
-            newline = chunk.rfind(b"\n")
-            if newline >= 0:
-                keep = position + newline + 1
-                break
-        stream.truncate(keep)
+        stream.truncate(complete_length(stream, size))
         stream.flush()
         os.fsync(stream.fileno())
     return True

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from typing import Any
 
 CHUNK_BYTES = 256 * 1024
 MAX_CHUNK_BYTES = 4 * 1024 * 1024
@@ -34,3 +35,17 @@ def check_name(name: str) -> str:
     if not m or (m.group(1) == "sonar") != (m.group(4) == "csv"):
         raise BadRequest(f"unknown file {name!r}: expected sonar-YYYYMMDD[-N].csv or nmea-YYYYMMDD[-N].log")
     return name
+
+
+def complete_length(stream: Any, size: int) -> int:
+    """Byte length of ``stream`` up to and including its last newline within ``size`` bytes."""
+    position = size
+    while position > 0:
+        step = min(65536, position)
+        position -= step
+        stream.seek(position)
+        chunk = stream.read(step)
+        newline = chunk.rfind(b"\n")
+        if newline >= 0:
+            return int(position + newline + 1)
+    return 0
