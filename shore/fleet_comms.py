@@ -214,15 +214,27 @@ class ShoreComms:
     def publish_assignment(self, boat: str, payload: bytes) -> bytes:
         """Sign ``payload`` (the assignment JSON), keep it for the queryable, put it; returns the envelope."""
         env = self._sign(payload)
-        with self._lock:
-            self._current[boat] = env
-        if self._state_dir is not None:
-            self._state_dir.mkdir(parents=True, exist_ok=True)
-            tmp = self._state_dir / f".assignment-{boat}.tmp"
-            tmp.write_bytes(env)
-            os.replace(tmp, self._state_dir / f"assignment-{boat}.json")
+        self._serve(boat, env)
         self._publisher(boat, "assignment").put(env)
         return env
+
+    def _serve(self, boat: str, env: bytes | None) -> None:
+        """Make ``env`` the assignment the queryable serves ``boat`` (None: serve nothing), on disk too."""
+        with self._lock:
+            if env is None:
+                self._current.pop(boat, None)
+            else:
+                self._current[boat] = env
+        if self._state_dir is None:
+            return
+        path = self._state_dir / f"assignment-{boat}.json"
+        if env is None:
+            path.unlink(missing_ok=True)
+            return
+        self._state_dir.mkdir(parents=True, exist_ok=True)
+        tmp = self._state_dir / f".assignment-{boat}.tmp"
+        tmp.write_bytes(env)
+        os.replace(tmp, path)
 
     def assign(
         self,
@@ -237,9 +249,11 @@ class ShoreComms:
         Returns one :class:`AssignResult` per boat (``accepted`` None if no ack came in time).
         """
         say = progress or (lambda _b, _m: None)
+        previous: dict[str, bytes | None] = {}
         for boat, (version, payload) in payloads.items():
             with self._lock:
                 old = self._boat(boat).ack
+                previous[boat] = self._current.get(boat)
             self.publish_assignment(boat, payload)
             say(boat, f"published version {version}" + (f" (was {old.version})" if old else ""))
         deadline = time.monotonic() + timeout_s
@@ -267,8 +281,13 @@ class ShoreComms:
                         self._publisher(boat, "assignment").put(env)
         for boat, (version, _) in payloads.items():
             if boat not in done:
+                # Kept for the queryable: the boat takes it when it comes back online.
                 done[boat] = AssignResult(boat, version, None, f"no ack within {timeout_s:g} s")
                 say(boat, f"TIMEOUT: no ack within {timeout_s:g} s")
+            elif done[boat].accepted is False:
+                # A refused plan is not the boat's current one: serving it again would have the boat
+                # fetch and refuse it at every reconnect and a later shore resend a plan nobody sails.
+                self._serve(boat, previous[boat])
         return [done[b] for b in payloads]
 
     def command(self, boat: str, action: str, ttl_s: float = 30.0) -> proto.Command:

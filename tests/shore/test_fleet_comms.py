@@ -176,10 +176,14 @@ def test_shore_assign_reports_rejection_and_timeout(sitl: Sitl, tmp_path: Path) 
         assert r.returncode == 1, r.stdout + r.stderr + agent_log(acfg)
         assert "boat1 rejected" in r.stdout and "turning radius" in r.stdout
         assert "boat1: REJECTED" in r.stdout
+        # The refused plan is withdrawn: no later shore serves it, so the boat is not re-offered it.
+        assert not (cfg.parent / "shore_state" / "assignment-boat1.json").exists()
+        refusals = agent_log(acfg).count("assignment rejected")
         s = _shore("status", "--json", "--config", str(cfg), "--wait", "2.5")
         [b] = json.loads(s.stdout)["boats"]
         assert b["alive"] and b["telemetry"] is not None and b["telemetry"]["assignment_version"] == -1, b
         assert b["ack"] is None, b  # only an accepted ack is kept and re-sent to a new shore
+        assert agent_log(acfg).count("assignment rejected") == refusals, agent_log(acfg)
     finally:
         assert stop(boat) == 0, agent_log(acfg)
     r = _shore("assign", "--fleet", "2", "--config", str(cfg), "--plan", str(plan), "--timeout", "3")
