@@ -261,7 +261,9 @@ def test_ctrl_c_leaves_no_process(tmp_path: Path) -> None:
     assert len(pids) == 4, pids  # one sitl + three agents
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 130
-    time.sleep(0.5)
+    deadline = time.monotonic() + 5  # an orphan the demo forgot would still be alive after this
+    while time.monotonic() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.1)
     assert not [p for p in pids if _alive(p)], "processes left behind"
 
 
