@@ -1,9 +1,15 @@
 """Fleet comms figures on loopback (a benchmark, not a test).
 
 1. Assignment publish-to-ack latency: the shore (router, in this process) signs an assignment and
-   puts it; a boat process (BoatComms, client) verifies the signature, validates the message
-   (fleet, boat, version, expiry, geofence, radius, full Assignment decode), hands it to an agent
-   and acks; the time is taken when the ack reaches the shore. Target p99 < 20 ms.
+   puts it; the real boat agent (``python -m agent.cli run``, a Zenoh client, flying one boat of a
+   ``sitl run`` process; tests/real_agent.py) verifies the signature, validates the message (fleet,
+   boat, version, expiry, geofence, radius, full Assignment decode), accepts it (checks, route
+   thinning; the mission upload follows on its own loop) and acks; the time is taken when the ack
+   reaches the shore. Each assignment replaces the previous one; the next is published once the
+   shore has the agent's ``started`` event for this one (mission uploaded and started, ~0.3 s; SITL
+   at real time so the boat never finishes a pass meanwhile). Back to back, an ack is sometimes
+   lost: agent/comms.py ``_tick`` saves comms_state.json outside the lock while the assignment
+   callback saves it too (same ``.tmp`` name). Target p99 < 20 ms.
 2. Telemetry throughput: N simulated boats (each its own client session, spread over P processes)
    publish Telemetry at R Hz for D seconds into one shore router; the shore decodes every sample and
    counts per-boat sequence numbers. Target: 0 drops.
@@ -22,6 +28,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -39,36 +46,70 @@ def _pct(xs: list[float], p: float) -> float:
 
 def latency(n: int) -> dict[str, float]:
     from shore.fleet_comms import ShoreComms
-    from tests.comms_helpers import endpoint, make_assignment, make_keys, start_boat_process, stop
+    from tests.comms_helpers import endpoint, make_keys, stop
+    from tests.real_agent import Sitl, agent_log, start_agent, write_agent_toml
 
     d = Path(tempfile.mkdtemp())
     key, pub = make_keys(d)
     ep = endpoint()
-    shore = ShoreComms(FLEET, private_key=key, listen=[ep])
-    boat = start_boat_process("boat1", ep, pub, d / "b", fleet=FLEET)
+    sitl = Sitl(1, speedup=1.0)  # real time: between replacements the boat never reaches a pass end
     try:
-        if not shore.wait(lambda b: "boat1" in b and b["boat1"].alive, 15):
-            raise SystemExit("boat did not connect")
-        pubr = shore._publisher("boat1", "assignment")
-        t_end = time.monotonic() + 5
-        while not pubr.matching_status.matching and time.monotonic() < t_end:
-            time.sleep(0.01)
-        out: list[float] = []
-        for i in range(n + 10):
-            payload = make_assignment("boat1", 1000 + i, fleet=FLEET)
-            t0 = time.perf_counter()
-            shore.publish_assignment("boat1", payload)  # includes signing
-            ok = shore.wait(lambda b: (a := b["boat1"].ack) is not None and a.version == 1000 + i, 2.0)
-            dt = time.perf_counter() - t0
-            if not ok:
-                raise SystemExit(f"no ack for assignment {i}")
-            if i >= 10:  # warm-up
-                out.append(dt * 1e3)
-            time.sleep(0.005)
-        return {"n": len(out), "p50_ms": statistics.median(out), "p99_ms": _pct(out, 99), "max_ms": max(out)}
+        cfg = write_agent_toml(d / "boat1", "boat1", sitl.device(1), [ep], pub, fleet=FLEET)
+        shore = ShoreComms(FLEET, private_key=key, listen=[ep])
+        try:
+            boat = start_agent(cfg)
+            try:
+                return _acks(shore, n, cfg)
+            finally:
+                code = stop(boat)
+                if code != 0:
+                    print(f"agent exit code {code}: {agent_log(cfg)}", file=sys.stderr)
+        finally:
+            shore.close()
     finally:
-        stop(boat)
-        shore.close()
+        sitl.close()
+
+
+def _acks(shore: Any, n: int, cfg: Path) -> dict[str, float]:
+    """Publish ``n`` (+10 warm-up) assignments of rising versions, one at a time, to the agent of ``cfg``."""
+    from tests.comms_helpers import make_assignment
+    from tests.real_agent import agent_log
+
+    # Alive with its autopilot link up (a mode in its telemetry), as tests/agent/test_comms.py waits.
+    if not shore.wait(
+        lambda b: (
+            "boat1" in b
+            and b["boat1"].alive
+            and (tm := b["boat1"].telemetry) is not None
+            and tm.mode not in ("idle", "")
+        ),
+        30,
+    ):
+        raise SystemExit("boat did not connect: " + agent_log(cfg))
+    pubr = shore._publisher("boat1", "assignment")
+    t_end = time.monotonic() + 5
+    while not pubr.matching_status.matching and time.monotonic() < t_end:
+        time.sleep(0.01)
+    out: list[float] = []
+    for i in range(n + 10):
+        version = 1000 + i
+        payload = make_assignment("boat1", version, fleet=FLEET)
+        t0 = time.perf_counter()
+        shore.publish_assignment("boat1", payload)  # includes signing
+        ok = shore.wait(lambda b, v=version: (a := b["boat1"].ack) is not None and a.version == v, 2.0)
+        dt = time.perf_counter() - t0
+        ack = shore.boats["boat1"].ack
+        if not ok or ack is None or not ack.accepted:
+            raise SystemExit(f"no accepting ack for assignment {version}: {ack}\n{agent_log(cfg)}")
+        if i >= 10:  # warm-up
+            out.append(dt * 1e3)
+        if not shore.wait(lambda b, v=version: _started(b["boat1"].events, v), 10.0):
+            raise SystemExit(f"assignment {version} not started\n{agent_log(cfg)}")
+    return {"n": len(out), "p50_ms": statistics.median(out), "p99_ms": _pct(out, 99), "max_ms": max(out)}
+
+
+def _started(events: Any, version: int) -> bool:
+    return any(e.kind == "started" and e.data.get("version") == version for e in list(events))
 
 
 def _sim_boats(ep: str, first: int, count: int, hz: float, seconds: float) -> None:

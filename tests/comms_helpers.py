@@ -1,23 +1,18 @@
-"""Shared helpers of the comms tests: free loopback ports, keys, assignments, a boat agent double.
+"""Shared helpers of the comms and log tests (and bench/bench_comms.py): free loopback ports, keys,
+geofence and assignment files, polling waits, stopping processes.
 
-The comms tests run the real agent (tests/real_agent.py). ``FakeAgent`` (an ``agent.comms.AgentLike``)
-and ``start_boat_process`` (tests/agent/comms_boat.py) are no longer used by them; they stay only for
-tests/agent/log_boat.py (the log server tests) and bench/bench_comms.py, which are not comms tests.
+There is no agent double: the boats are the real agent process on the SITL mock (tests/real_agent.py).
 """
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 from common import assignment as am
-from common import protocol as proto
 from common import signing
 
 REPO = Path(__file__).resolve().parents[1]
@@ -95,51 +90,6 @@ def make_assignment(
     return am.encode(a)
 
 
-class FakeAgent:
-    """The agent API comms needs (accept, command, snapshot, events), recording what it got."""
-
-    def __init__(self, fleet: str = FLEET, boat: str = "boat1") -> None:
-        self.fleet, self.boat = fleet, boat
-        self.accepted: list[Any] = []
-        self.commands: list[str] = []
-        self._events: list[dict[str, Any]] = []
-        self._lock = threading.Lock()
-        self.mode = "idle"
-
-    def accept(self, assignment: Any) -> proto.Ack:
-        self.accepted.append(assignment)
-        self.mode = "auto"
-        self.raise_event("started", f"version {assignment.version}")
-        return proto.Ack(fleet=self.fleet, boat=self.boat, version=assignment.version, accepted=True)
-
-    def command(self, action: str) -> None:
-        self.commands.append(action)
-        self.mode = {"pause": "hold", "resume": "auto", "abort": "rtl"}[action]
-
-    def snapshot(self) -> dict[str, Any]:
-        return {
-            "t": time.time(),
-            "lat": 41.0005,
-            "lon": 2.0005,
-            "mode": self.mode,
-            "speed_mps": 1.5,
-            "passes_done": len(self.accepted),
-            "passes_total": 2,
-            "xte_m": 0.3,
-            "turning_radius_m": 6.0,
-            "sonar_fixes": 42,
-        }
-
-    def raise_event(self, kind: str, detail: str = "") -> None:
-        with self._lock:
-            self._events.append({"kind": kind, "detail": detail, "t": time.time()})
-
-    def events(self) -> list[dict[str, Any]]:
-        with self._lock:
-            out, self._events = self._events, []
-        return out
-
-
 def wait_for(pred: Any, timeout: float = 5.0, step: float = 0.02) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -147,43 +97,6 @@ def wait_for(pred: Any, timeout: float = 5.0, step: float = 0.02) -> bool:
             return True
         time.sleep(step)
     return bool(pred())
-
-
-def start_boat_process(
-    boat: str,
-    connect: str,
-    pub: Path,
-    state: Path,
-    *,
-    lease_ms: int = 3000,
-    fleet: str = FLEET,
-    tls: tuple[str, str, str] | None = None,
-    min_radius: float = 0.0,
-) -> subprocess.Popen[str]:
-    """Run ``tests/agent/comms_boat.py`` (BoatComms + FakeAgent) as a real process."""
-    cmd = [
-        sys.executable,
-        "-m",
-        "tests.agent.comms_boat",
-        "--fleet",
-        fleet,
-        "--boat",
-        boat,
-        "--connect",
-        connect,
-        "--key",
-        str(pub),
-        "--state",
-        str(state),
-        "--lease-ms",
-        str(lease_ms),
-    ]
-    if tls:
-        cmd += ["--tls", ",".join(tls)]
-    if min_radius:
-        cmd += ["--min-radius", str(min_radius)]
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def stop(proc: subprocess.Popen[str], timeout: float = 5.0) -> int:

@@ -10,7 +10,6 @@ import os
 import random
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -86,8 +85,12 @@ def write_agent_toml(
     turning_radius_m: float = 5.0,
     geofence: Path | None = None,
     rate_hz: float = 10.0,
+    log_dir: Path | None = None,
 ) -> Path:
-    """A complete agent.toml (the format of agent/agent.example.toml) for one boat; returns its path."""
+    """A complete agent.toml (the format of agent/agent.example.toml) for one boat; returns its path.
+
+    No ``[sonar]`` table (no sounder); ``log_dir`` (default ``d/log``) is still what the agent's log
+    server serves to ``shore logs pull``."""
     d.mkdir(parents=True, exist_ok=True)
     lines = [
         f'boat_id = "{boat}"',
@@ -95,7 +98,7 @@ def write_agent_toml(
         f"turning_radius_m = {turning_radius_m}",
         "footprint_m = 10.0",
         f'state_dir = "{d / "state"}"',
-        f'log_dir = "{d / "log"}"',
+        f'log_dir = "{log_dir if log_dir is not None else d / "log"}"',
         "[mavlink]",
         f'connection = "{device}"',
         "heartbeat_timeout_s = 1.5",

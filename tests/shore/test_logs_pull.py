@@ -1,8 +1,12 @@
-"""shore logs pull: real boat processes (BoatComms + LogServer) on loopback, a shore router, the puller.
+"""shore logs pull: real boats (the agent process and its LogServer) on loopback, a shore router, the puller.
 
-Boats run ``tests/agent/log_boat.py`` as separate processes connected to a router session owned by the
-test; the puller joins that router as a client (in-process for byte counts, or the real ``shore`` CLI
-when it is killed mid-transfer), except the CLI test, where ``shore logs pull`` is itself the router.
+Every boat is the REAL agent (``python -m agent.cli run --config agent.toml``, tests/real_agent.py) on
+its own boat of a module-wide SITL process, with no sounder and its ``log_dir`` pointed at a prepared
+directory of sonar logs, which its LogServer serves. The agents connect to a router session owned by
+the test; the puller joins that router as a client (in-process for byte counts, or the real ``shore``
+CLI when it is killed mid-transfer), except the CLI test, where ``shore logs pull`` is itself the
+router. The growing-log case appends to the served file from a writer thread in the test process
+while the agent serves it: what is under test is the log server and the puller, not the sounder.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -24,9 +29,13 @@ import zenoh
 from common.zenoh_config import build_config
 from shore.logs import LogClient, pull
 from tests.comms_helpers import FLEET, REPO, endpoint, make_keys, stop, wait_for
+from tests.real_agent import Sitl, agent_log, start_agent, write_agent_toml
 
 pytestmark = pytest.mark.timeout(120)
 HEADER = b"time_utc,lat,lon,depth_m,sentence,pass_id\n"
+# SITL boats of this module: one per agent process, never shared.
+PAIR_1, PAIR_2, GROWING, KILLED, CORRUPT, CLI = range(1, 7)
+UP_S = 30.0  # an agent process starting on a busy 2-core machine: imports, autopilot link, zenoh
 
 
 def rows(n: int, seed: int) -> bytes:
@@ -38,49 +47,84 @@ def rows(n: int, seed: int) -> bytes:
     )
 
 
-def start_log_boat(boat: str, connect: str, tmp: Path, log_dir: Path, *extra: str) -> subprocess.Popen[str]:
-    _, pub = make_keys(tmp) if not (tmp / "shore.pub").exists() else (None, tmp / "shore.pub")
-    cmd = [
-        sys.executable,
-        "-m",
-        "tests.agent.log_boat",
-        "--fleet",
-        FLEET,
-        "--boat",
-        boat,
-        "--connect",
-        connect,
-    ]
-    cmd += ["--key", str(pub), "--state", str(tmp / f"state-{boat}"), "--log-dir", str(log_dir), *extra]
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def grow(path: Path, n: int, period: float) -> None:
+    """Append ``n`` sonar rows to ``path``, each written in two halves ``period / 2`` apart, so a torn
+    last line is often on disk while the boat serves the file."""
+    with path.open("ab") as f:
+        for i in range(n):
+            row = (
+                f"2026-05-09T07:00:{i % 60:02d}.000Z,41.0000100,2.0000200,{5 + i % 7}.250,DPT,{i}\n".encode()
+            )
+            f.write(row[:20])
+            f.flush()
+            time.sleep(period / 2)
+            f.write(row[20:])
+            f.flush()
+            time.sleep(period / 2)
+
+
+@pytest.fixture(scope="module")
+def sitl() -> Iterator[Sitl]:
+    """One SITL process with a boat for every agent of this module."""
+    sim = Sitl(CLI)
+    try:
+        yield sim
+    finally:
+        sim.close()
+
+
+@pytest.fixture(scope="module")
+def pub(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The shore's public key the agents are configured with (no assignment is sent here)."""
+    return make_keys(tmp_path_factory.mktemp("keys"))[1]
+
+
+def start_boat(
+    sitl: Sitl, slot: int, boat: str, connect: str, pub: Path, tmp: Path, files: dict[str, bytes]
+) -> tuple[Path, Path, subprocess.Popen[str]]:
+    """Write ``files`` into a fresh log dir and start the real agent for ``boat`` on SITL boat ``slot``
+    serving it; returns (log dir, agent.toml, process)."""
+    log_dir = tmp / "boats" / boat
+    log_dir.mkdir(parents=True)
+    for fn, data in files.items():
+        (log_dir / fn).write_bytes(data)
+    cfg = write_agent_toml(
+        tmp / "agents" / boat, boat, sitl.device(slot), [connect], pub, rate_hz=2.0, log_dir=log_dir
+    )
+    return log_dir, cfg, start_agent(cfg)
 
 
 @pytest.fixture
-def fleet(tmp_path: Path) -> Iterator[dict[str, Any]]:
-    """A router on a free port, a puller client session, and ``boat(name, files, *args)`` to start boats."""
+def fleet(sitl: Sitl, pub: Path, tmp_path: Path) -> Iterator[dict[str, Any]]:
+    """A router on a free port, a puller client session, and ``boats({name: (slot, files)})`` to start a
+    real agent per boat serving its ``files`` (all at once) and wait until the puller sees every one
+    alive; returns their log dirs. ``boat(name, slot, files)`` does it for one."""
     ep = endpoint()
     router = zenoh.open(build_config("router", listen=[ep]))
     session = zenoh.open(build_config("client", connect=[ep]))
     client = LogClient(session, FLEET, timeout_s=10.0)
-    procs: list[subprocess.Popen[str]] = []
+    agents: list[tuple[Path, subprocess.Popen[str]]] = []
 
-    def boat(name: str, files: dict[str, bytes], *extra: str) -> Path:
-        d = tmp_path / "boats" / name
-        d.mkdir(parents=True)
-        for fn, data in files.items():
-            (d / fn).write_bytes(data)
-        procs.append(start_log_boat(name, ep, tmp_path, d, *extra))
-        assert wait_for(lambda: name in client.alive(0.5), 15), "boat did not come up"
-        return d
+    def boats(specs: dict[str, tuple[int, dict[str, bytes]]]) -> dict[str, Path]:
+        dirs = {}
+        for name, (slot, files) in specs.items():
+            dirs[name], cfg, proc = start_boat(sitl, slot, name, ep, pub, tmp_path, files)
+            agents.append((cfg, proc))
+        assert wait_for(lambda: set(specs) <= set(client.alive(0.5)), UP_S), (
+            "boats did not come up: " + "".join(agent_log(c) for c, _ in agents)
+        )
+        return dirs
+
+    def boat(name: str, slot: int, files: dict[str, bytes]) -> Path:
+        return boats({name: (slot, files)})[name]
 
     try:
-        yield {"ep": ep, "client": client, "boat": boat, "out": tmp_path / "logs", "procs": procs}
+        yield {"ep": ep, "client": client, "boats": boats, "boat": boat, "out": tmp_path / "logs"}
     finally:
-        for p in procs:
-            stop(p)
+        codes = [(stop(p), agent_log(c)) for c, p in agents]
         session.close()
         router.close()
+        assert all(code == 0 for code, _ in codes), [log for code, log in codes if code]
 
 
 def sha(p: Path) -> str:
@@ -89,8 +133,13 @@ def sha(p: Path) -> str:
 
 def test_full_pull_two_boats_verified_then_nothing_new(fleet: dict[str, Any]) -> None:
     """Two boats, three files: a full pull matches byte for byte; the second pull transfers 0 bytes."""
-    a = fleet["boat"]("boat1", {"sonar-20260508.csv": rows(20000, 1), "sonar-20260509.csv": rows(3000, 2)})
-    b = fleet["boat"]("boat2", {"sonar-20260509.csv": rows(5000, 3), "nmea-20260509.log": b"x\n" * 10})
+    dirs = fleet["boats"](
+        {
+            "boat1": (PAIR_1, {"sonar-20260508.csv": rows(20000, 1), "sonar-20260509.csv": rows(3000, 2)}),
+            "boat2": (PAIR_2, {"sonar-20260509.csv": rows(5000, 3), "nmea-20260509.log": b"x\n" * 10}),
+        }
+    )
+    a, b = dirs["boat1"], dirs["boat2"]
     out: Path = fleet["out"]
     s1 = pull(fleet["client"], ["boat1", "boat2"], out, wait_s=5)
     assert not s1.missing and not s1.failed and s1.files_fetched == 3  # nmea not asked for
@@ -106,12 +155,15 @@ def test_full_pull_two_boats_verified_then_nothing_new(fleet: dict[str, Any]) ->
 
 
 def test_growing_log_fetched_to_last_complete_line_then_the_rest(fleet: dict[str, Any]) -> None:
-    """A boat's writer appends rows in two halves; each pull ends on a complete line, later pulls append
-    only the new bytes (resume from the verified local prefix), and the last one equals the boat's file."""
+    """A writer appends rows in two halves to the file the boat serves; each pull ends on a complete line,
+    later pulls append only the new bytes (resume from the verified local prefix), and the last one
+    equals the boat's file."""
     base = rows(2000, 4)
-    d = fleet["boat"]("boat1", {"sonar-20260509.csv": base}, "--grow-lines", "300", "--grow-period", "0.01")
+    d = fleet["boat"]("boat1", GROWING, {"sonar-20260509.csv": base})
     out: Path = fleet["out"] / "boat1" / "sonar-20260509.csv"
-    sizes = []
+    writer = threading.Thread(target=grow, args=(d / out.name, 300, 0.01), daemon=True)
+    writer.start()
+    sizes: list[int] = []
     for _ in range(4):
         s = pull(fleet["client"], ["boat1"], fleet["out"], wait_s=5)
         assert not s.failed
@@ -120,21 +172,21 @@ def test_growing_log_fetched_to_last_complete_line_then_the_rest(fleet: dict[str
         assert s.bytes_resumed == (sizes[-1] if sizes and s.bytes_fetched else s.bytes_resumed)
         sizes.append(len(local))
         time.sleep(0.5)
-    proc = fleet["procs"][0]
-    assert proc.stdout is not None and proc.stdout.readline().strip() == "STARTED"
-    assert proc.stdout.readline().strip() == "GROWN"
+    writer.join(60)
+    assert not writer.is_alive() and d.joinpath(out.name).read_bytes().count(b"\n") == 2001 + 300
     before = out.stat().st_size
     s = pull(fleet["client"], ["boat1"], fleet["out"], wait_s=5)
     assert out.read_bytes() == d.joinpath(out.name).read_bytes()
     assert s.bytes_fetched == out.stat().st_size - before and s.bytes_resumed == before
     assert sizes == sorted(sizes) and sizes[0] >= len(base)
+    assert sizes[0] < before + s.bytes_fetched, "the first pull did not see the file mid-growth"
 
 
 def test_killed_pull_resumes_without_refetching(fleet: dict[str, Any], tmp_path: Path) -> None:
     """``shore logs pull`` (a real process, 64 KiB chunks) is SIGKILLed mid-file; the next pull keeps the
     verified ``.part`` and fetches only the remainder (at most one chunk again)."""
     data = rows(250000, 5)  # ~16 MB
-    fleet["boat"]("boat1", {"sonar-20260509.csv": data})
+    fleet["boat"]("boat1", KILLED, {"sonar-20260509.csv": data})
     out: Path = fleet["out"]
     part = out / "boat1" / ".sonar-20260509.csv.part"
     (tmp_path / "fleet.toml").write_text(f'fleet = "{FLEET}"\n')
@@ -158,7 +210,7 @@ def test_killed_pull_resumes_without_refetching(fleet: dict[str, Any], tmp_path:
 def test_corrupt_local_prefix_refetched(fleet: dict[str, Any]) -> None:
     """A local file whose prefix differs from the boat's is fetched again from byte 0 and verified."""
     data = rows(3000, 6)
-    fleet["boat"]("boat1", {"sonar-20260509.csv": data})
+    fleet["boat"]("boat1", CORRUPT, {"sonar-20260509.csv": data})
     local = fleet["out"] / "boat1" / "sonar-20260509.csv"
     local.parent.mkdir(parents=True)
     local.write_bytes(b"X" + data[1:1000])
@@ -179,30 +231,28 @@ def run_shore(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_cli_as_router_pulls_boat_and_reports_missing_one(tmp_path: Path) -> None:
-    """``shore logs pull`` listens as the router; boat1 connects and is pulled, boat2 never comes: exit 3."""
+def test_cli_as_router_pulls_boat_and_reports_missing_one(sitl: Sitl, pub: Path, tmp_path: Path) -> None:
+    """``shore logs pull`` listens as the router; boat1 (a real agent, started first, retrying) connects
+    and is pulled, boat2 never comes: exit 3."""
     ep = endpoint()
-    d = tmp_path / "boat1logs"
-    d.mkdir()
-    (d / "sonar-20260509.csv").write_bytes(rows(1000, 7))
     fleet_toml = tmp_path / "fleet.toml"
     fleet_toml.write_text(f'fleet = "{FLEET}"\n[zenoh]\nlisten = ["{ep}"]\n')
-    boat = start_log_boat("boat1", ep, tmp_path, d)
+    d, cfg, boat = start_boat(sitl, CLI, "boat1", ep, pub, tmp_path, {"sonar-20260509.csv": rows(1000, 7)})
     try:
         out = tmp_path / "logs"
         r = run_shore(
             "logs", "pull", "--fleet", "1", "--config", str(fleet_toml), "-o", str(out), "--wait", "20"
         )
-        assert r.returncode == 0, r.stderr + r.stdout
+        assert r.returncode == 0, r.stderr + r.stdout + agent_log(cfg)
         assert "1/1 boats: 1 files fetched" in r.stdout
         assert sha(out / "boat1" / "sonar-20260509.csv") == sha(d / "sonar-20260509.csv")
         r = run_shore(
             "logs", "pull", "--fleet", "2", "--config", str(fleet_toml), "-o", str(out), "--wait", "8"
         )
-        assert r.returncode == 3 and "0 files fetched, 1 up to date" in r.stdout
+        assert r.returncode == 3 and "0 files fetched, 1 up to date" in r.stdout, r.stdout + agent_log(cfg)
         assert "boat2: not connected" in r.stdout
     finally:
-        stop(boat)
+        assert stop(boat) == 0, agent_log(cfg)
 
 
 @pytest.mark.parametrize(
