@@ -33,7 +33,7 @@ from tests.real_agent import Sitl, agent_log, progressed, sailing, start_agent, 
 pytestmark = pytest.mark.timeout(120)
 
 
-def _plan_geojson(path: Path, k: int) -> Path:
+def _plan_geojson(path: Path, k: int, turning_radius_m: float = 6.0) -> Path:
     """A tiny k-boat plan in the output contract: per boat a route with two sweep passes."""
     feats: list[dict[str, Any]] = []
     for b in range(k):
@@ -68,7 +68,12 @@ def _plan_geojson(path: Path, k: int) -> Path:
         {
             "type": "Feature",
             "geometry": None,
-            "properties": {"kind": "plan", "footprint_m": 10.0, "turning_radius_m": 6.0, "speed_mps": 2.0},
+            "properties": {
+                "kind": "plan",
+                "footprint_m": 10.0,
+                "turning_radius_m": turning_radius_m,
+                "speed_mps": 2.0,
+            },
         }
     )
     path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
@@ -189,6 +194,34 @@ def test_shore_assign_reports_rejection_and_timeout(sitl: Sitl, tmp_path: Path) 
     r = _shore("assign", "--fleet", "2", "--config", str(cfg), "--plan", str(plan), "--timeout", "3")
     assert r.returncode == 3, r.stdout + r.stderr
     assert "boat2: no ack within 3 s" in r.stdout and "0/2 boats accepted" in r.stdout
+
+
+def test_refused_replacement_leaves_the_sailed_plan_served(sitl: Sitl, tmp_path: Path) -> None:
+    """A boat sailing an accepted plan refuses a replacement (radius below its own): the shore goes
+    back to serving the plan the boat sails, so a later shore sees that plan's ack and re-offers
+    nothing the boat would refuse again."""
+    _, pub = make_keys(tmp_path)
+    port = free_port()
+    cfg = _fleet_file(tmp_path, port)
+    wide = _plan_geojson(tmp_path / "wide.geojson", 1, turning_radius_m=9.5)
+    tight = _plan_geojson(tmp_path / "tight.geojson", 1)
+    served = tmp_path / "shore_state" / "assignment-boat1.json"
+    [(acfg, boat)] = _agents(sitl, tmp_path, port, pub, {"boat1": 4}, turning_radius_m=9.0)
+    try:
+        r = _shore("assign", "--fleet", "1", "--config", str(cfg), "--plan", str(wide), "--timeout", "30")
+        assert r.returncode == 0 and "boat1: accepted" in r.stdout, r.stdout + r.stderr + agent_log(acfg)
+        sailed = served.read_bytes()
+        r = _shore("assign", "--fleet", "1", "--config", str(cfg), "--plan", str(tight), "--timeout", "30")
+        assert r.returncode == 1 and "boat1: REJECTED" in r.stdout, r.stdout + r.stderr + agent_log(acfg)
+        assert served.read_bytes() == sailed
+        refusals = agent_log(acfg).count("assignment rejected")
+        s = _shore("status", "--json", "--config", str(cfg), "--wait", "2.5")
+        [b] = json.loads(s.stdout)["boats"]
+        assert b["ack"] is not None and b["ack"]["accepted"], b
+        assert b["telemetry"]["assignment_version"] == b["ack"]["version"], b
+        assert agent_log(acfg).count("assignment rejected") == refusals, agent_log(acfg)
+    finally:
+        assert stop(boat) == 0, agent_log(acfg)
 
 
 def _tls_router(certs: Path, port: int, acl: dict[str, Any] | None = None) -> ShoreComms:
