@@ -307,9 +307,11 @@ def to_telemetry(fleet: str, boat: str, snap: Any) -> proto.Telemetry:
             src[b] = src[a]
     sonar = src.get("sonar")
     if isinstance(sonar, dict):  # agent.mission.Telemetry.sonar: the sonar logger's counters
-        src.setdefault("sonar_fixes", int(sonar.get("good", sonar.get("fixes", 0))))
+        counters: dict[str, int] = sonar
+        src.setdefault("sonar_fixes", int(counters.get("good", counters.get("fixes", 0))))
         src.setdefault(
-            "sonar_errors", int(sum(v for k, v in sonar.items() if k not in ("good", "fixes", "reconnects")))
+            "sonar_errors",
+            int(sum(v for k, v in counters.items() if k not in ("good", "fixes", "reconnects"))),
         )
     if src.get("finished"):
         src["mode"] = src.get("mode") or "finished"
@@ -760,7 +762,7 @@ class BoatComms:
                 log.debug("undeclare failed: %s", error)
         if session is not None:
             try:
-                session.close()
+                session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Session.close unannotated
             except Exception:
                 log.exception("closing the zenoh session failed")
 

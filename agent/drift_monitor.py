@@ -26,11 +26,12 @@ import numpy as np
 from shapely.geometry import LineString, MultiPolygon, Polygon, shape
 
 from common.assignment import Assignment
+from common.exceptions import ReplanFailed
 from common.frame import LocalFrame
 from common.plan import PlanParams
 from common.types import Boat, Pose
 
-from .drift import DriftDetector, RadiusBeyondLimit, ReplanFailed, ReplanRefused
+from .drift import DriftDetector, RadiusBeyondLimit, ReplanRefused
 from .estimator import Estimator, sample_from_mavlink
 from common.replan import area_from_navigable, assignment_from_route, passes_from_assignment
 

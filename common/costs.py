@@ -190,7 +190,7 @@ def cost(u: int, v: int, entry: np.ndarray, r: float, keys: np.ndarray, vals: np
         key = u * _SHIFT + v
         i = np.searchsorted(keys, key)
         if i < keys.shape[0] and keys[i] == key:
-            return vals[i]
+            return float(vals[i])
     return dubins.length(
         entry[u, 0], entry[u, 1], entry[u, 2] + math.pi, entry[v, 0], entry[v, 1], entry[v, 2], r
     )

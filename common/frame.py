@@ -7,14 +7,16 @@ centimetre per kilometre over a lake, so Dubins lengths in the frame are lengths
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import TypeAlias, TypeVar, cast
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from pyproj import Transformer
 from shapely.geometry.base import BaseGeometry
 
 G = TypeVar("G", bound=BaseGeometry)
+_Floats: TypeAlias = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -39,16 +41,18 @@ class LocalFrame:
         c = geom.centroid
         return cls(float(c.x), float(c.y))
 
-    def to_local_xy(self, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def to_local_xy(self, lon: npt.ArrayLike, lat: npt.ArrayLike) -> tuple[_Floats, _Floats]:
         x, y = self._fwd.transform(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
         return np.asarray(x), np.asarray(y)
 
-    def to_lonlat_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def to_lonlat_xy(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[_Floats, _Floats]:
         lon, lat = self._inv.transform(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         return np.asarray(lon), np.asarray(lat)
 
     def to_local(self, geom: G) -> G:
-        return shapely.transform(geom, lambda xy: np.column_stack(self.to_local_xy(xy[:, 0], xy[:, 1])))
+        moved = shapely.transform(geom, lambda xy: np.column_stack(self.to_local_xy(xy[:, 0], xy[:, 1])))
+        return cast(G, moved)  # shapely is untyped; transform keeps the geometry's type
 
     def to_lonlat(self, geom: G) -> G:
-        return shapely.transform(geom, lambda xy: np.column_stack(self.to_lonlat_xy(xy[:, 0], xy[:, 1])))
+        moved = shapely.transform(geom, lambda xy: np.column_stack(self.to_lonlat_xy(xy[:, 0], xy[:, 1])))
+        return cast(G, moved)  # shapely is untyped; transform keeps the geometry's type

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, shape
@@ -18,7 +18,7 @@ from shapely.validation import explain_validity
 
 from .exceptions import GeometryError
 
-PolygonLike = Polygon | MultiPolygon
+PolygonLike: TypeAlias = Polygon | MultiPolygon
 
 
 def _geometries(doc: Any, where: str) -> list[dict[str, Any]]:

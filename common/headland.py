@@ -17,6 +17,7 @@ import math
 import numpy as np
 import shapely
 import shapely.ops
+from numpy.typing import NDArray
 from shapely.geometry import LinearRing, MultiPolygon, Polygon
 
 _MAX_TURN = 2.4  # radians; a sharper corner is cut rather than filleted
@@ -31,12 +32,14 @@ def _turns(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a, lengths
 
 
-def _line_cross(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray | None:
+def _line_cross(
+    p0: NDArray[np.float64], p1: NDArray[np.float64], q0: NDArray[np.float64], q1: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
     d1, d2 = p1 - p0, q1 - q0
     den = d1[0] * d2[1] - d1[1] * d2[0]
     if abs(den) < 1e-12:
         return None
-    t = ((q0[0] - p0[0]) * d2[1] - (q0[1] - p0[1]) * d2[0]) / den
+    t: float = ((q0[0] - p0[0]) * d2[1] - (q0[1] - p0[1]) * d2[0]) / den
     return p0 + t * d1
 
 
@@ -109,7 +112,7 @@ def _fillet(pts: np.ndarray, r: float, step: float) -> np.ndarray:
         del u_out
     out.append(pts[-1])
     res = np.asarray(out)
-    keep = np.concatenate([[True], np.hypot(*np.diff(res, axis=0).T) > 1e-9])
+    keep: NDArray[np.bool_] = np.concatenate([[True], np.hypot(*np.diff(res, axis=0).T) > 1e-9])
     return res[keep]
 
 
@@ -166,10 +169,10 @@ def headland_paths(
             pieces = _resolve(pts, r)
             for k, piece in enumerate(pieces):
                 # where the ring was cut (a sharp tip), leave room for the boat to turn round the tip
-                piece = _trim(piece, r if k > 0 else 0.0, r if k < len(pieces) - 1 else 0.0)
-                if piece is None:
+                trimmed = _trim(piece, r if k > 0 else 0.0, r if k < len(pieces) - 1 else 0.0)
+                if trimmed is None:
                     continue
-                smooth = _fillet(piece, r, r / 10.0)
+                smooth = _fillet(trimmed, r, r / 10.0)
                 for part in _split_unsafe(smooth, safe):
                     if shapely.LineString(part).length >= 0.5 * s:
                         out.extend(_chunks(part, max_piece_m))

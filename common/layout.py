@@ -51,7 +51,7 @@ def _turn_fits(water: shapely.Geometry, end: np.ndarray, heading: float, r: floa
 
 def _trim_for_turns(passes: list[Pass], water: shapely.Geometry, r: float, step: float) -> list[Pass]:
     """Pull back each sweep pass end until a turn fits there; drop passes that vanish."""
-    out = []
+    out: list[Pass] = []
     for p in passes:
         a, b = p.points[0].copy(), p.points[-1].copy()
         u = (b - a) / max(np.hypot(*(b - a)), 1e-12)

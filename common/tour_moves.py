@@ -33,13 +33,13 @@ _EPS = 1e-9
 @numba.njit(cache=True, inline="always")
 def _succ(t: np.ndarray, pos: np.ndarray, u: int) -> int:
     i = pos[u] + 1
-    return t[0] if i == t.shape[0] else t[i]
+    return int(t[0] if i == t.shape[0] else t[i])
 
 
 @numba.njit(cache=True, inline="always")
 def _pred(t: np.ndarray, pos: np.ndarray, u: int) -> int:
     i = pos[u] - 1
-    return t[t.shape[0] - 1] if i < 0 else t[i]
+    return int(t[t.shape[0] - 1] if i < 0 else t[i])
 
 
 @numba.njit(cache=True, inline="always")

@@ -12,9 +12,11 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 from scipy import sparse
 from scipy.spatial import cKDTree
 from shapely.geometry import MultiPolygon, Polygon
@@ -53,11 +55,12 @@ class Water:
         shapely.prepare(self._test)
         self.step = turn_radius_m / 4.0  # sampling step: an arc bulges < 1 % of r between samples
 
-    def contains(self, xy: np.ndarray) -> np.ndarray:
+    def contains(self, xy: np.ndarray) -> NDArray[np.bool_]:
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        return shapely.contains_xy(self._test, xy[:, 0], xy[:, 1])
+        inside = shapely.contains_xy(self._test, xy[:, 0], xy[:, 1])
+        return cast(NDArray[np.bool_], inside)  # shapely is untyped
 
-    def paths_inside(self, q0s: np.ndarray, q1s: np.ndarray) -> np.ndarray:
+    def paths_inside(self, q0s: np.ndarray, q1s: np.ndarray) -> NDArray[np.bool_]:
         """For each pose pair, whether its shortest Dubins path stays in the water."""
         q0s = np.atleast_2d(q0s)
         if len(q0s) == 0:
@@ -66,7 +69,8 @@ class Water:
         inside = self.contains(pts)
         # a path is inside when none of its samples is outside
         bad = np.add.reduceat((~inside).astype(np.int64), off[:-1])
-        return bad == 0
+        ok: NDArray[np.bool_] = bad == 0  # numpy types ndarray.__eq__ as returning Any
+        return ok
 
 
 def _contour_poses(water: Water, offset: float, spacing: float) -> np.ndarray:
@@ -121,7 +125,7 @@ def _dijkstra(
         if d >= best or d > limit:
             break
         if d + tail[u] < best:
-            best, best_node = d + tail[u], u
+            best, best_node = d + tail[u], int(u)
         for e in range(indptr[u], indptr[u + 1]):
             v = indices[e]
             nd = d + weights[e]

@@ -114,7 +114,10 @@ class ShoreComms:
             raise LinkTimeout(
                 f"cannot open the shore zenoh session on {list(listen) or list(connect)}: {error}"
             ) from error
-        k = lambda topic: proto.key(fleet, "*", topic)
+
+        def k(topic: str) -> str:
+            return proto.key(fleet, "*", topic)
+
         s = self.session
         self._entities: list[Any] = [
             s.declare_queryable(k("assignment"), self._on_assignment_query, complete=True),
@@ -149,8 +152,15 @@ class ShoreComms:
     def _ingest(self, key_expr: str, data: bytes) -> None:
         try:
             fleet, boat, topic = proto.parse_key(key_expr)
-            cls = {"ack": proto.Ack, "telemetry": proto.Telemetry, "event": proto.Event}[topic]
-            msg: Any = proto.decode(data, cls)
+            msg: proto.Ack | proto.Telemetry | proto.Event
+            if topic == "ack":
+                msg = proto.decode(data, proto.Ack)
+            elif topic == "telemetry":
+                msg = proto.decode(data, proto.Telemetry)
+            elif topic == "event":
+                msg = proto.decode(data, proto.Event)
+            else:
+                raise KeyError(topic)
             if msg.boat != boat or msg.fleet != fleet:
                 raise proto.ProtocolError(f"{topic} on {key_expr} claims to be from {msg.fleet}/{msg.boat}")
         except (proto.ProtocolError, KeyError, ValueError) as error:
@@ -160,9 +170,9 @@ class ShoreComms:
         with self._changed:
             st = self._boat(boat)
             st.last_seen = time.time()
-            if topic == "ack":
+            if isinstance(msg, proto.Ack):
                 st.ack = msg
-            elif topic == "telemetry":
+            elif isinstance(msg, proto.Telemetry):
                 st.telemetry = msg
                 st.telemetry_count += 1
             else:
@@ -330,7 +340,7 @@ class ShoreComms:
             except Exception as error:  # noqa: BLE001 - already undeclared
                 log.debug("undeclare failed: %s", error)
         self._entities, self._pubs = [], {}
-        self.session.close()
+        self.session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Session.close unannotated
 
     def __enter__(self) -> ShoreComms:
         return self

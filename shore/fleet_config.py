@@ -119,7 +119,7 @@ class FleetConfig:
             boats = tuple(
                 BoatEntry(
                     str(b["id"]),
-                    tuple(b["start"]) if "start" in b else None,  # type: ignore[arg-type]
+                    tuple(b["start"]) if "start" in b else None,
                     float(b.get("turning_radius_m", r)),
                     float(b.get("speed_mps", v)),
                 )

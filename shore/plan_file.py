@@ -6,11 +6,12 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from common.exceptions import InputError
 
 LonLat = tuple[float, float]
+SegmentKind = Literal["swath", "turn", "transit"]  # common.assignment.RouteSegment.kind
 
 
 @dataclass(frozen=True)
@@ -82,9 +83,9 @@ def _nearest(route: list[LonLat], p: LonLat, start: int) -> int:
     return best
 
 
-def segments(route: list[LonLat], passes: list[PlannedPass]) -> list[tuple[str, int, int, int]]:
+def segments(route: list[LonLat], passes: list[PlannedPass]) -> list[tuple[SegmentKind, int, int, int]]:
     """``(kind, first, last, pass_id)`` per swath, turn or transit, found by matching pass ends to route vertices."""
-    out: list[tuple[str, int, int, int]] = []
+    out: list[tuple[SegmentKind, int, int, int]] = []
     cursor = 0
     for q in passes:
         a = _nearest(route, q.points[0], cursor)
