@@ -543,12 +543,14 @@ class BoatComms:
     def _tick(self) -> None:
         new = self.agent.events()
         if new:
-            items = []
-            for e in new:
-                self._state.event_seq += 1
-                items.append(proto.encode(self._to_event(e, self._state.event_seq)))
-            self.outbox.push(items)
-            self._save_state()
+            # Under the lock: zenoh callbacks bump the same sequence and write the same state file.
+            with self._lock:
+                items = []
+                for e in new:
+                    self._state.event_seq += 1
+                    items.append(proto.encode(self._to_event(e, self._state.event_seq)))
+                self.outbox.push(items)
+                self._save_state()
         session = self._session
         if session is not None:
             self._online = bool(list(session.info.routers_zid()) or list(session.info.peers_zid()))

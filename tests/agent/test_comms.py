@@ -307,6 +307,20 @@ def test_next_assignment_sailed_from_its_first_pass(link: dict[str, Any]) -> Non
     _assert_sails(shore, v2, link["cfg"])
 
 
+def test_back_to_back_assignments_each_acked(link: dict[str, Any]) -> None:
+    """40 assignments 30 ms apart, while the boat raises events (each one it takes starts a survey):
+    none is lost half-handled (the zenoh callback and the comms thread used to replace the same
+    state file at once, losing the ack), and the last is acked and sailed."""
+    shore = link["shore"]
+    for _ in range(40):
+        v = _next_version(link)
+        shore.publish_assignment("boat1", make_assignment("boat1", v))
+        time.sleep(0.03)
+    assert _ack_for(shore, v, 20.0).accepted
+    assert "assignment handling failed" not in agent_log(link["cfg"]), agent_log(link["cfg"])
+    _assert_sails(shore, v, link["cfg"])
+
+
 def _after_adopt(shore: ShoreComms, version: int) -> list[proto.Event]:
     """The events after the agent adopted ``version``."""
     events = list(shore.boats["boat1"].events)
