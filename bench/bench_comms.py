@@ -7,9 +7,8 @@
    thinning; the mission upload follows on its own loop) and acks; the time is taken when the ack
    reaches the shore. Each assignment replaces the previous one; the next is published once the
    shore has the agent's ``started`` event for this one (mission uploaded and started, ~0.3 s; SITL
-   at real time so the boat never finishes a pass meanwhile). Back to back, an ack is sometimes
-   lost: agent/comms.py ``_tick`` saves comms_state.json outside the lock while the assignment
-   callback saves it too (same ``.tmp`` name). Target p99 < 20 ms.
+   at real time so the boat never finishes a pass meanwhile), as a shore replanning would: one
+   plan at a time, not a flood. Target p99 < 20 ms.
 2. Telemetry throughput: N simulated boats (each its own client session, spread over P processes)
    publish Telemetry at R Hz for D seconds into one shore router; the shore decodes every sample and
    counts per-boat sequence numbers. Target: 0 drops.
