@@ -86,11 +86,12 @@ def write_agent_toml(
     geofence: Path | None = None,
     rate_hz: float = 10.0,
     log_dir: Path | None = None,
+    tls: tuple[Path, Path, Path] | None = None,
 ) -> Path:
     """A complete agent.toml (the format of agent/agent.example.toml) for one boat; returns its path.
 
     No ``[sonar]`` table (no sounder); ``log_dir`` (default ``d/log``) is still what the agent's log
-    server serves to ``shore logs pull``."""
+    server serves to ``shore logs pull``. ``tls``: (fleet CA, boat certificate, boat key) for mTLS."""
     d.mkdir(parents=True, exist_ok=True)
     lines = [
         f'boat_id = "{boat}"',
@@ -110,6 +111,8 @@ def write_agent_toml(
     ]
     if geofence is not None:
         lines.append(f'geofence = "{geofence}"')
+    if tls is not None:
+        lines += [f'{k} = "{v}"' for k, v in zip(("root_ca", "certificate", "private_key"), tls, strict=True)]
     path = d / "agent.toml"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -287,15 +287,9 @@ def test_acl_boat1_cannot_publish_as_boat2(tmp_path: Path) -> None:
             s.close()
 
 
-def test_boat_comms_over_mtls(sitl: Sitl, tmp_path: Path) -> None:
-    """BoatComms with its fleet certificate, around the real agent (agent.mission.Agent on SITL boat 5),
-    joins a mutual-TLS shore, receives its assignment, acks it and sails it. (In-process: the agent's
-    [zenoh] config has no TLS settings, so the agent process cannot join an mTLS shore.)"""
-    import threading
-
-    from agent.comms import BoatComms, CommsConfig
-    from agent.config import AgentConfig
-    from agent.mission import Agent
+def test_agent_process_over_mtls(sitl: Sitl, tmp_path: Path) -> None:
+    """The real agent process, its [zenoh] table carrying the fleet CA and its own certificate, joins a
+    mutual-TLS shore router (with the fleet ACL), receives its assignment, acks it and sails it."""
     from tests.comms_helpers import make_assignment
 
     f = tmp_path / "fleet"
@@ -303,33 +297,22 @@ def test_boat_comms_over_mtls(sitl: Sitl, tmp_path: Path) -> None:
     key, pub = make_keys(tmp_path)
     port = free_port()
     tls_s = TlsOptions(str(f / "ca.pem"), str(f / "shore.pem"), str(f / "shore.key"))
-    acfg = AgentConfig.from_file(
-        write_agent_toml(tmp_path / "b", "boat1", sitl.device(5), [f"tls/127.0.0.1:{port}"], pub)
-    )
-    agent = Agent(acfg)
-    stop_ev = threading.Event()
-    runner = threading.Thread(target=agent.run, args=(stop_ev,), daemon=True)
+    acfg = write_agent_toml(
+        tmp_path / "b", "boat1", sitl.device(5), [f"tls/127.0.0.1:{port}"], pub,
+        tls=(f / "ca.pem", f / "boat1.pem", f / "boat1.key"),
+    )  # fmt: skip
     with ShoreComms(
         FLEET, private_key=key, listen=[f"tls/127.0.0.1:{port}"], tls=tls_s, acl=boat_acl(FLEET, ["boat1"])
     ) as shore:
-        comms = BoatComms(
-            CommsConfig.from_agent_config(
-                acfg, tls=TlsOptions(str(f / "ca.pem"), str(f / "boat1.pem"), str(f / "boat1.key"))
-            ),
-            agent,
-        )
-        comms.start()
-        runner.start()
+        boat = start_agent(acfg)
         try:
+            assert wait_for(lambda: "boat1" in shore.boats and shore.boats["boat1"].alive, 30.0), agent_log(acfg)
             [res] = shore.assign({"boat1": (4, make_assignment("boat1", 4))}, timeout_s=15)
-            assert res.accepted, res
+            assert res.accepted, (res, agent_log(acfg))
             assert wait_for(lambda: sailing(shore.boats["boat1"].telemetry, 4), 10.0), shore.boats["boat1"]
             assert wait_for(lambda: progressed(shore.boats["boat1"].telemetry, 4), 20.0), shore.boats["boat1"]
         finally:
-            stop_ev.set()
-            runner.join(10)
-            comms.close()
-            agent.link.close()
+            assert stop(boat) == 0, agent_log(acfg)
 
 
 def test_export_qgc_plan_matches_documented_format(tmp_path: Path) -> None:
