@@ -18,6 +18,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 from scipy import sparse
+from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 from shapely.geometry import MultiPolygon, Polygon
 
@@ -136,6 +137,82 @@ def _dijkstra(
     return best, best_node, pred
 
 
+_BRIDGE_PAIRS = 12  # closest cross-piece position pairs tried per piece and round
+_BRIDGE_ROUNDS = 4
+
+
+def _bridges(
+    water: Water, poses: np.ndarray, i: np.ndarray, j: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Long Dubins links across open water between the pieces the local links leave apart.
+
+    Local links span a few pose spacings and poses hug the shores, so an island's contours and
+    the outer shore's are separate pieces wherever the open water between them is wider than that:
+    a transit that must round the island would find no route at all. Each round links every piece
+    but the largest to its nearest other pieces by the Dubins paths that stay in the water (both
+    ways, every heading at both ends), until one piece is left or nothing more joins.
+    """
+    n = len(poses)
+    r = water.radius
+    # the poses of one contour point (its two headings) share a position
+    _, where = np.unique(np.round(poses[:, :2], 6), axis=0, return_inverse=True)
+    where = where.ravel()
+    by_pos = np.argsort(where, kind="stable")
+    starts = np.searchsorted(where[by_pos], np.arange(where.max() + 2))
+
+    def twins(k: int) -> NDArray[np.int64]:
+        return by_pos[starts[where[k]] : starts[where[k] + 1]]
+
+    found_i: list[np.ndarray] = []
+    found_j: list[np.ndarray] = []
+    found_c: list[np.ndarray] = []
+    for _ in range(_BRIDGE_ROUNDS):
+        rows = np.concatenate([i, *found_i])
+        cols = np.concatenate([j, *found_j])
+        g = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+        count, label = csgraph.connected_components(g, directed=True, connection="strong")
+        if count <= 1:
+            break
+        sizes = np.bincount(label)
+        biggest = int(sizes.argmax())
+        qi: list[int] = []
+        qj: list[int] = []
+        for c in range(count):
+            if c == biggest or sizes[c] < 4:  # a lone pose no local link reaches is a dead end, not a shore
+                continue
+            mine, other = np.flatnonzero(label == c), np.flatnonzero(label != c)
+            dist, near = cKDTree(poses[other, :2]).query(poses[mine, :2], k=1)
+            seen: set[tuple[int, int]] = set()
+            for t in np.argsort(dist, kind="stable"):
+                pair = (int(where[mine[t]]), int(where[other[near[t]]]))
+                if pair in seen:
+                    continue
+                seen.add(pair)
+                for u in twins(int(mine[t])):
+                    for v in twins(int(other[near[t]])):
+                        qi += [int(u), int(v)]
+                        qj += [int(v), int(u)]
+                if len(seen) >= _BRIDGE_PAIRS:
+                    break
+        if not qi:
+            break
+        ci, cj = np.asarray(qi, np.int64), np.asarray(qj, np.int64)
+        cost = dubins.path_lengths(poses[ci], poses[cj], r)
+        # a bridge is a crossing, not a loop: at most the distance plus a half turn at each end
+        direct = np.linalg.norm(poses[ci, :2] - poses[cj, :2], axis=1)
+        fine = cost <= direct + 2.0 * math.pi * r
+        ci, cj, cost = ci[fine], cj[fine], cost[fine]
+        ok = water.paths_inside(poses[ci], poses[cj])
+        if not ok.any():
+            break
+        found_i.append(ci[ok])
+        found_j.append(cj[ok])
+        found_c.append(cost[ok])
+    if not found_i:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return np.concatenate(found_i), np.concatenate(found_j), np.concatenate(found_c)
+
+
 @dataclass
 class Roadmap:
     """Poses in the water and the collision-free Dubins paths between nearby ones."""
@@ -168,7 +245,10 @@ class Roadmap:
         keep = cost <= 2.0 * reach  # long loops are never the way round an island
         i, j, cost = i[keep], j[keep], cost[keep]
         ok = water.paths_inside(poses[i], poses[j])
-        graph = sparse.csr_matrix((cost[ok], (i[ok], j[ok])), shape=(len(poses), len(poses)))
+        i, j, cost = i[ok], j[ok], cost[ok]
+        bi, bj, bc = _bridges(water, poses, i, j)
+        i, j, cost = np.concatenate([i, bi]), np.concatenate([j, bj]), np.concatenate([cost, bc])
+        graph = sparse.csr_matrix((cost, (i, j)), shape=(len(poses), len(poses)))
         return cls(water, poses, graph, 1.5 * reach)
 
     def __post_init__(self) -> None:
