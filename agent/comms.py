@@ -3,8 +3,9 @@
 The mission never depends on the link. ``BoatComms`` runs on its own background thread: if Zenoh
 is unreachable at start it keeps retrying; once connected it declares the liveliness token, its
 subscribers and queryables, fetches its current assignment from the shore queryable, republishes
-its last ack and its state, and flushes the events queued while offline (bounded, on disk in
-``state_dir``). Wiring::
+its last ack and its state, puts again the events it sent in the last few leases (one put as the
+link died is lost without an error; the shore drops copies by their ``(seq, t)``), and flushes the
+events queued while offline (bounded, on disk in ``state_dir``). Wiring::
 
     comms = BoatComms(CommsConfig.from_agent_config(config), agent)
     comms.start()
@@ -49,6 +50,7 @@ log = logging.getLogger(__name__)
 STATE_FILE = "comms_state.json"
 OUTBOX_FILE = "outbox.jsonl"
 STATE_VERSION = 1
+RESEND_WINDOW_S = 10.0  # events sent this recently are put again after a reconnect (at least 3 leases)
 
 
 class AgentLike(Protocol):
@@ -425,6 +427,10 @@ class BoatComms:
         self._online = False
         self._reconnected = False
         self.reconnects = 0
+        # Events put lately: a put in the instant a link dies is lost without an error (Zenoh has no
+        # end-to-end ack), so they are put again after a reconnect; the shore drops the copies.
+        self._sent: deque[tuple[float, bytes]] = deque(maxlen=64)
+        self.resent_events = 0
         self.rejections: list[str] = []
         self._last_telemetry = b""
 
@@ -526,7 +532,8 @@ class BoatComms:
         if self._state.last_ack and self._matched("ack", 1.0):
             self._put("ack", self._state.last_ack.encode())
         self._publish_telemetry(force=True)
-        self._matched("event", 1.0)
+        if self._matched("event", 1.0):
+            self._resend_recent()
         self._flush()
 
     def _on_transport(self, event: Any) -> None:
@@ -591,8 +598,19 @@ class BoatComms:
                 if not self._online or not self._put("event", item, require_match=True):
                     break
                 sent += 1
+                self._sent.append((time.monotonic(), item))
             if sent:
                 self.outbox.pop(sent)
+
+    def _resend_recent(self) -> None:
+        """Put again the events sent in the last few leases: any of them may have died with the link."""
+        window = max(RESEND_WINDOW_S, 3.0 * self.cfg.lease_ms / 1000.0)
+        with self._lock:
+            recent = [item for at, item in self._sent if time.monotonic() - at <= window]
+            for item in recent:
+                if not self._online or not self._put("event", item, require_match=True):
+                    break
+                self.resent_events += 1
 
     def _publish_telemetry(self, force: bool = False) -> None:
         try:

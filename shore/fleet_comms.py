@@ -57,6 +57,10 @@ class BoatState:
     ack: proto.Ack | None = None
     events: deque[proto.Event] = dataclasses.field(default_factory=lambda: deque(maxlen=50))
     telemetry_count: int = 0
+    # (seq, t) of the events taken: a boat re-sends its last events after a reconnect, since a put in
+    # the instant a link dies is lost without an error; the copies of ones that did arrive are dropped
+    seen_events: deque[tuple[int, float]] = dataclasses.field(default_factory=lambda: deque(maxlen=512))
+    duplicate_events: int = 0
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -175,7 +179,10 @@ class ShoreComms:
             elif isinstance(msg, proto.Telemetry):
                 st.telemetry = msg
                 st.telemetry_count += 1
+            elif (msg.seq, msg.t) in st.seen_events:
+                st.duplicate_events += 1
             else:
+                st.seen_events.append((msg.seq, msg.t))
                 st.events.append(msg)
             self._changed.notify_all()
 
@@ -204,7 +211,12 @@ class ShoreComms:
 
     def snapshot(self) -> list[BoatState]:
         with self._lock:
-            return [dataclasses.replace(st, events=deque(st.events, maxlen=50)) for st in self.boats.values()]
+            return [
+                dataclasses.replace(
+                    st, events=deque(st.events, maxlen=50), seen_events=deque(st.seen_events, maxlen=512)
+                )
+                for st in self.boats.values()
+            ]
 
     # -- sending
     def _publisher(self, boat: str, topic: str) -> Any:

@@ -38,13 +38,13 @@ from tests.real_agent import Sitl, agent_log, progressed, sailing, start_agent, 
 pytestmark = pytest.mark.timeout(90)
 
 # SITL boats of this module: one per agent process, never shared (an autopilot keeps its mission).
-LINK, LATE, OFFLINE, RESTART, KILLED, FROZEN, TERMED = range(1, 8)
+LINK, LATE, OFFLINE, RESTART, KILLED, FROZEN, TERMED, PARTED = range(1, 9)
 
 
 @pytest.fixture(scope="module")
 def sitl() -> Iterator[Sitl]:
     """One SITL process with a boat for every agent of this module."""
-    sim = Sitl(7)
+    sim = Sitl(8)
     try:
         yield sim
     finally:
@@ -462,6 +462,31 @@ def test_frozen_boat_seen_gone_within_lease(sitl: Sitl, keys: tuple[Any, Path], 
         finally:
             os.kill(proc.pid, signal.SIGCONT)
             stop(proc)
+
+
+def test_events_resent_after_a_partition_kept_once(
+    sitl: Sitl, keys: tuple[Any, Path], tmp_path: Path
+) -> None:
+    """A boat cut off (SIGSTOP: no FIN, like a radio partition) just after raising events puts its
+    recent events again once it is back, in case the link took some with it; the shore keeps each
+    event once (seq strictly rising) and counts the copies it dropped."""
+    ep = endpoint()
+    with ShoreComms(FLEET, private_key=keys[0], listen=[ep], lease_ms=2000) as shore:
+        cfg, proc = _alive_agent(sitl, PARTED, keys, tmp_path, shore, ep)
+        try:
+            assert shore.assign({"boat1": (7, make_assignment("boat1", 7))}, timeout_s=10)[0].accepted
+            assert shore.wait(lambda b: any(e.kind == "started" for e in b["boat1"].events), 10.0)
+            os.kill(proc.pid, signal.SIGSTOP)
+            try:
+                assert shore.wait(lambda b: not b["boat1"].alive, 6.0)
+            finally:
+                os.kill(proc.pid, signal.SIGCONT)
+            assert shore.wait(lambda b: b["boat1"].alive, 15.0), agent_log(cfg)
+            assert shore.wait(lambda b: b["boat1"].duplicate_events > 0, 10.0), agent_log(cfg)
+            seqs = [e.seq for e in shore.boats["boat1"].events]
+            assert seqs == sorted(set(seqs)), seqs
+        finally:
+            assert stop(proc) == 0, agent_log(cfg)
 
 
 def test_sigterm_exits_cleanly(sitl: Sitl, keys: tuple[Any, Path], tmp_path: Path) -> None:
