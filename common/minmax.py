@@ -31,7 +31,9 @@ from .fleet_costs import FleetCosts, Visit
 from .tour import TourParams
 
 _EPS_M = 1e-6
-_NEAR = 24  # gaps (or runs) of another route tried per run of the longest route
+_NEAR = 24  # gaps (or runs) of another route tried per run of the longest route, on big plans
+_ALL = 1 << 62  # every gap
+_ALL_GAPS_UP_TO = 600  # passes: up to here a search step over every gap costs well under a second
 
 
 @dataclass(frozen=True)
@@ -117,16 +119,16 @@ def _gaps(fc: FleetCosts, b: int, visits: list[Visit]) -> tuple[np.ndarray, np.n
     return p, q, fc.cost(b, p, q)
 
 
-def _near(fc: FleetCosts, b: int, gp: np.ndarray, o: int, points: np.ndarray) -> np.ndarray:
-    """For each node in ``points`` (of route ``b``), the indices of the ``_NEAR`` closest gaps of route ``o``.
+def _near(fc: FleetCosts, b: int, gp: np.ndarray, o: int, points: np.ndarray, near: int = _NEAR) -> np.ndarray:
+    """For each node in ``points`` (of route ``b``), the indices of the ``near`` closest gaps of route ``o``.
 
-    A run moves only to a gap near it: far gaps cost long transits and never win, and scanning
-    every gap of every route made one search step cost n²/k Dubins lengths.
+    A run moves first only to a gap near it: far gaps cost long transits and rarely win, and
+    scanning every gap of every route made one search step cost n²/k Dubins lengths.
     """
-    if len(gp) <= _NEAR:
+    if len(gp) <= near:
         return np.broadcast_to(np.arange(len(gp)), (len(points), len(gp)))
     tree = cKDTree(fc.ends[o].entry[gp, :2])
-    _, idx = tree.query(fc.ends[b].entry[points, :2], k=_NEAR)
+    _, idx = tree.query(fc.ends[b].entry[points, :2], k=near)
     return np.asarray(idx)
 
 
@@ -138,6 +140,7 @@ def _best_relocate(
     p: MinMaxParams,
     tabu: set[tuple[object, ...]],
     t_end: float = math.inf,
+    near: int = _NEAR,
 ) -> _Move | None:
     best: _Move | None = None
     others = [o for o in range(len(routes)) if o != L]
@@ -149,7 +152,7 @@ def _best_relocate(
             if time.perf_counter() > t_end:
                 return best
             gp, gq, gc = _gaps(fc, o, routes[o])
-            idx = _near(fc, L, gp, o, a)  # (runs, near gaps)
+            idx = _near(fc, L, gp, o, a, near)  # (runs, near gaps)
             fwd = fc.cost(o, gp[idx], a[:, None]) + fc.cost(o, z[:, None], gq[idx])
             rev = fc.cost(o, gp[idx], z[:, None]) + fc.cost(o, a[:, None], gq[idx])
             for flip, add in ((False, fwd), (True, rev)):
@@ -175,6 +178,7 @@ def _best_swap(
     p: MinMaxParams,
     tabu: set[tuple[object, ...]],
     t_end: float = math.inf,
+    near: int = _NEAR,
 ) -> _Move | None:
     best: _Move | None = None
     for o in (o for o in range(len(routes)) if o != L and routes[o]):
@@ -192,7 +196,7 @@ def _best_swap(
                 po, qo = no[2 * s_o], no[2 * (s_o + run_o - 1) + 3]
                 # route L loses its run (s_l) and gets the run of o (s_o) in its place; and back;
                 # only runs of o near the run of L are tried (see _near)
-                idx = _near(fc, L, a_o, o, a_l)  # (runs of L, near runs of o)
+                idx = _near(fc, L, a_o, o, a_l, near)  # (runs of L, near runs of o)
                 cut_l = costs[L] - sv_l[:, None]
                 join_l = fc.cost(L, pl, ql)[:, None]
                 ins_l_f = fc.cost(L, pl[:, None], a_o[idx]) + fc.cost(L, z_o[idx], ql[:, None])
@@ -275,6 +279,9 @@ def minmax_search(
     tabu: set[tuple[object, ...]] = set()
     full = TourParams(seed=params.seed, time_limit_s=max(0.05, t_end - time.perf_counter()))
     polished: set[int] = set()  # routes whose full search found nothing since they last changed
+    # every gap while a step stays cheap: on a few hundred passes the far moves are where the last
+    # few per cent come from (Estany/NS clip k = 3: 1.10 -> 1.05 x ideal); the nearest only beyond
+    near = _ALL if fc.n <= _ALL_GAPS_UP_TO else _NEAR
     while time.perf_counter() < t_end and len(routes) > 1:
         L = int(np.argmax(costs))
         if len(routes[L]) <= 1:
@@ -282,8 +289,8 @@ def minmax_search(
         cands = [
             m
             for m in (
-                _best_relocate(fc, routes, costs, L, params, tabu, t_end),
-                _best_swap(fc, routes, costs, L, params, tabu, t_end),
+                _best_relocate(fc, routes, costs, L, params, tabu, t_end, near),
+                _best_swap(fc, routes, costs, L, params, tabu, t_end, near),
             )
             if m
         ]
