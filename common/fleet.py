@@ -34,7 +34,6 @@ from .plan import Plan, PlanParams, PlanStats, Progress, check_start
 from .types import Area, Boat, Pose
 
 _LB_NEIGHBOURS = 16
-_NO_WATER_M = 1.0e7  # the price of a transition no water route joins (common.tour_water)
 
 
 @dataclass(frozen=True)
@@ -280,13 +279,14 @@ def plan_fleet(
     order = [b for b in range(len(visits)) if visits[b]]
     routes = tuple(fc.build(b, f"boat{j + 1}", visits[b]) for j, b in enumerate(order))
     costs = tuple(fc.settle(b, visits[b]) for b in order)
-    stuck = [j + 1 for j, c in enumerate(costs) if c >= _NO_WATER_M]
+    stuck = [j + 1 for j, b in enumerate(order) if fc.blocked(b, visits[b])]
     if stuck:
         # never hand out a route that crosses land: say so instead (dcac's clusters can span a
         # narrow neck that only passes of another cluster lead through)
+        hint = "; plan with the default dcrc." if algorithm != "dcrc" else "."
         raise PlanningError(
             f"{algorithm}: the passes of boat(s) {', '.join(map(str, stuck))} cannot be joined by water "
-            "in one route; plan with the default dcrc."
+            f"in one route{hint}"
         )
     lb = fleet_lower_bound(fc, len(poses))
     stage["route"] = time.perf_counter() - t

@@ -198,6 +198,17 @@ class FleetCosts:
         trans = self.cost(b, nodes[0::2], nodes[1::2])
         return float(trans.sum() + sum(self.passes[i].length_m for i, _ in visits))
 
+    def blocked(self, b: int, visits: Sequence[Visit]) -> int:
+        """How many of the route's transitions no water route joins (priced as unreachable).
+
+        Per transition, not on the route's total: a long survey's route (thousands of km) may
+        cost more than the unreachable price without any transition crossing land.
+        """
+        if not visits:
+            return 0
+        nodes = self.nodes(visits)
+        return int((self.cost(b, nodes[0::2], nodes[1::2]) >= _UNREACHABLE_M).sum())
+
     def settle(self, b: int, visits: Sequence[Visit]) -> float:
         """Check the route's transitions against the water, then its true cost in metres."""
         if not visits:

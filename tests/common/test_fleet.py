@@ -167,3 +167,15 @@ def test_real_lake_shore_mode(tmp_path: Path) -> None:
             assert plan.stats.ratio_to_ideal < 1.10  # type: ignore[attr-defined]
             # 0.97: the single-boat plan of this window covers 0.976 too (inlets narrower than a turn)
             verify(plan, tmp_path / f"lake{k}.geojson", LAKE, None, 5, 3, 0.97)
+
+
+def test_a_route_longer_than_the_unreachable_price_is_not_refused(tmp_path: Path) -> None:
+    """A 50 km square swept at s = 250 m is a 10,000+ km route for one boat: more than the price of
+    one transition no water route joins (1e7 m), yet every transition is in open water; the plan
+    is made (the refusal used to test the route's total instead of its transitions)."""
+    area_p = _write(tmp_path / "sq.geojson", _ring(0, 0, 50_000, 50_000))
+    nav_p = _write(tmp_path / "nav.geojson", _ring(-1_000, -1_000, 51_000, 51_000))
+    area = load_area(area_p, nav_p)
+    plan = plan_fleet(area, Boat(250.0, 150.0), [_start(area, 25_000, 25_000)], 1, "dcrc", FAST)
+    assert plan.stats.max_m > 1.0e7
+
