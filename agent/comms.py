@@ -3,7 +3,7 @@
 The mission never depends on the link. ``BoatComms`` runs on its own background thread: if Zenoh
 is unreachable at start it keeps retrying; once connected it declares the liveliness token, its
 subscribers and queryables, fetches its current assignment from the shore queryable, republishes
-its last ack and its state, puts again the events it sent in the last few leases (one put as the
+its last ack and its state, puts again the events it sent in the last minute (one put as the
 link died is lost without an error; the shore drops copies by their ``(seq, t)``), and flushes the
 events queued while offline (bounded, on disk in ``state_dir``). Wiring::
 
@@ -50,7 +50,10 @@ log = logging.getLogger(__name__)
 STATE_FILE = "comms_state.json"
 OUTBOX_FILE = "outbox.jsonl"
 STATE_VERSION = 1
-RESEND_WINDOW_S = 10.0  # events sent this recently are put again after a reconnect (at least 3 leases)
+# Events sent this recently are put again after a reconnect (at least 3 leases, at most the last 64):
+# the boat learns of a dead link a lease or more late (a frozen radio, a partition), and copies
+# cost the shore nothing but a dedup
+RESEND_WINDOW_S = 60.0
 
 
 class AgentLike(Protocol):
@@ -603,7 +606,7 @@ class BoatComms:
                 self.outbox.pop(sent)
 
     def _resend_recent(self) -> None:
-        """Put again the events sent in the last few leases: any of them may have died with the link."""
+        """Put again the events sent in the last minute: any of them may have died with the link."""
         window = max(RESEND_WINDOW_S, 3.0 * self.cfg.lease_ms / 1000.0)
         with self._lock:
             recent = [item for at, item in self._sent if time.monotonic() - at <= window]
