@@ -281,8 +281,8 @@ def plan_fleet(
     costs = tuple(fc.settle(b, visits[b]) for b in order)
     stuck = [j + 1 for j, b in enumerate(order) if fc.blocked(b, visits[b])]
     if stuck:
-        # never hand out a route that crosses land: say so instead (dcac's clusters can span a
-        # narrow neck that only passes of another cluster lead through)
+        # never hand out a route that crosses land: say so instead (a cluster of dcac's may hold
+        # passes that only other clusters' passes join by water)
         hint = "; plan with the default dcrc." if algorithm != "dcrc" else "."
         raise PlanningError(
             f"{algorithm}: the passes of boat(s) {', '.join(map(str, stuck))} cannot be joined by water "

@@ -279,8 +279,8 @@ def minmax_search(
     tabu: set[tuple[object, ...]] = set()
     full = TourParams(seed=params.seed, time_limit_s=max(0.05, t_end - time.perf_counter()))
     polished: set[int] = set()  # routes whose full search found nothing since they last changed
-    # every gap while a step stays cheap: on a few hundred passes the far moves are where the last
-    # few per cent come from (Estany/NS clip k = 3: 1.10 -> 1.05 x ideal); the nearest only beyond
+    # every gap while a step stays cheap: on a few hundred passes some far moves still pay (NS clip
+    # k = 3, searched to the end: 1.051 -> 1.043 x ideal); the nearest only beyond
     near = _ALL if fc.n <= _ALL_GAPS_UP_TO else _NEAR
     while time.perf_counter() < t_end and len(routes) > 1:
         L = int(np.argmax(costs))
