@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
-from . import assemble, tour_water
 from .assignment import SCHEMA, AssignedPass, Assignment, RouteSegment, StartPose
 from .exceptions import FlotillaError, ReplanFailed
 from .frame import LocalFrame
@@ -112,6 +111,10 @@ def replan_route(
     ReplanFailed
         If there is no pass left, or the planner cannot reach the passes by water.
     """
+    # the solver (numba kernels, roadmap, scipy) loads on the first replan, not with the helpers
+    # above: a boat's agent imports this module at start and most surveys never replan
+    from . import assemble, tour_water
+
     if not passes:
         raise ReplanFailed("no pass left to replan.")
     stage: dict[str, float] = {}
